@@ -1,0 +1,37 @@
+# halfcar-sym: set-up, generation, tests, benchmarks.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: install generate test test-all bench lint demo clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+generate: install
+	$(PY) -m halfcar_sym.codegen generated
+
+test: install
+	$(PY) -m pytest -q -m "not slow"
+
+test-all: install
+	$(PY) -m pytest -q
+
+bench: install
+	$(PY) -m pip install --quiet -e '.[bench]'
+	$(PY) -m bench
+
+lint: install
+	$(PY) -m ruff check .
+
+demo: install
+	$(VENV)/bin/halfcar reproduce --out report
+
+clean:
+	rm -rf build dist *.egg-info .pytest_cache .ruff_cache

@@ -1,0 +1,58 @@
+"""``halfcar``: the command-line front door; each subcommand lives in ``halfcar_sym.commands``.
+
+Every command is a thin layer over the Python API.  Bad input prints one
+line on stderr and exits 2; a simulation that diverges exits 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from halfcar_sym import __version__
+from halfcar_sym.commands.common import CliError, OneLineParser
+from halfcar_sym.kernels import ModelError
+from halfcar_sym.params import ParameterError
+
+#: Subcommand modules in ``halfcar_sym.commands``, in help order.
+COMMANDS = (
+    "models",
+    "coefficients",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every subcommand registered."""
+    parser = OneLineParser(
+        prog="halfcar",
+        description="Half-car suspension with delayed feedback: stability, response, optimisation, simulation.",
+    )
+    parser.add_argument("--version", action="version", version=f"halfcar-sym {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    sub.required = True
+    for name in COMMANDS:
+        importlib.import_module(f"halfcar_sym.commands.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``halfcar``; return the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except (CliError, ParameterError, ModelError) as exc:
+        code = getattr(exc, "code", 2)
+        print(f"halfcar {args.command}: error: {exc}", file=sys.stderr)
+        return code
+    except BrokenPipeError:
+        sys.stderr.close()
+        return 0
+    except KeyboardInterrupt:
+        print(f"halfcar {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

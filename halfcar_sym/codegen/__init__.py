@@ -1,0 +1,1 @@
+"""Code generation: SymPy expressions to numba kernel modules in ``generated/``."""
