@@ -1,0 +1,143 @@
+"""``halfcar models`` and ``halfcar coefficients``: JSON, errors, parameter input, no SymPy at run time."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from halfcar_sym import load_model
+from tests.cli_helpers import ROOT, run_cli
+
+
+def test_coefficients_json_matches_kernel():
+    res = run_cli("coefficients", "--json", "--param", "ke=160000", "--param", "me=55")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    model = load_model("halfcar")
+    P, Q = model.kernels.char_coeffs(model.parameters(ke=160000.0, me=55.0))
+    assert data["model"] == "halfcar" and data["degree"] == {"P": 6, "Q": 4}
+    assert data["params"]["ke"] == 160000.0 and data["params"]["me"] == 55.0
+    np.testing.assert_array_equal(data["P"], P)
+    np.testing.assert_array_equal(data["Q"], Q)
+    # Independent check of two coefficients: leading Ic mc me and constant ke ksf ksr (Lf + Lr)^2.
+    assert data["P"][0] == pytest.approx(1222 * 690 * 55, rel=1e-15)
+    assert data["P"][-1] == pytest.approx(160000 * 17000 * 22000 * (1.3 + 1.5) ** 2, rel=1e-14)
+
+
+def test_coefficients_symbolic_json_and_text():
+    res = run_cli("coefficients", "--model", "oscillator", "--symbolic", "--json")
+    data = json.loads(res.stdout)
+    assert data["symbolic"]["P"] == ["1", "2*wn*zeta", "wn**2"]
+    assert data["P"] == [1.0, 0.1, 1.0]
+    text = run_cli("coefficients", "--symbolic").stdout
+    assert "Ic*mc*me" in text and "LaTeX" in text
+
+
+def test_params_toml(tmp_path):
+    path = tmp_path / "car.toml"
+    path.write_text("[params]\nke = 120000\nmc = 700.5\n")
+    data = json.loads(run_cli("coefficients", "--json", "--params", str(path), "--param", "mc=710").stdout)
+    assert data["params"]["ke"] == 120000.0 and data["params"]["mc"] == 710.0
+
+
+def test_models_json():
+    data = json.loads(run_cli("models", "--json").stdout)
+    names = [m["name"] for m in data["models"]]
+    assert names == ["halfcar", "halfcar-paper", "oscillator"]
+    halfcar = data["models"][0]
+    assert [p["name"] for p in halfcar["parameters"]][:3] == ["Lf", "Lr", "Le"]
+    assert {p["name"]: p["constraint"] for p in halfcar["parameters"]}["mc"] == "> 0"
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--param", "bogus=1"], "unknown parameter"),
+        (["--param", "ke=abc"], "not a number"),
+        (["--param", "ke=nan"], "not finite"),
+        (["--param", "ke=inf"], "not finite"),
+        (["--param", "mc=0"], "mc > 0"),
+        (["--param", "me=-5"], "me > 0"),
+        (["--param", "ksf=-1"], "ksf >= 0"),
+        (["--param", "ce=-0.1"], "ce >= 0"),
+        (["--param", "Lr=-1.5"], "Lr >= 0"),
+        (["--param", "ke"], "NAME=VALUE"),
+        (["--model", "truck"], "unknown model"),
+        (["--params", "missing.toml"], "missing.toml"),
+        (["--bogus-option"], "unrecognized arguments"),
+    ],
+)
+def test_bad_input_one_line_exit_2(args, needle):
+    res = run_cli("coefficients", *args)
+    assert res.returncode == 2
+    assert res.stdout == ""
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], res.stderr
+    assert "Traceback" not in res.stderr
+
+
+def test_bad_toml_one_line(tmp_path):
+    for text, needle in (("ke = [1, 2]", "not a number"), ("ke = = 3", "not valid TOML")):
+        path = tmp_path / "bad.toml"
+        path.write_text(text)
+        res = run_cli("coefficients", "--params", str(path))
+        assert res.returncode == 2 and needle in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+#: Every numeric command with arguments that make it run; none may import SymPy.
+NUMERIC_COMMANDS = [
+    ["models", "--json"],
+    ["coefficients", "--json"],
+    ["coefficients", "--symbolic", "--json"],
+]
+
+
+@pytest.mark.parametrize("argv", NUMERIC_COMMANDS, ids=lambda a: " ".join(a))
+def test_numeric_commands_do_not_import_sympy(argv, tmp_path):
+    code = (
+        "import sys, contextlib, io\n"
+        "from halfcar_sym.cli import main\n"
+        f"with contextlib.redirect_stdout(io.StringIO()): rc = main({argv!r})\n"
+        "assert rc == 0, rc\n"
+        "bad = sorted(m for m in sys.modules if m == 'sympy' or m.startswith('sympy.'))\n"
+        "print('SYMPY' if bad else 'CLEAN')\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert res.stdout.strip() == "CLEAN", res.stderr
+
+
+def test_pip_install_non_editable_gives_working_command(tmp_path):
+    """``pip install .`` (not editable) ships the generated kernels and a working entry point."""
+    target = tmp_path / "site"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", str(target), str(ROOT)],
+        check=True,
+        capture_output=True,
+    )
+    assert (target / "halfcar_sym" / "generated" / "halfcar.py").is_file()
+    script = (target / "bin" / "halfcar").read_text()
+    assert "halfcar_sym.cli" in script
+    env = dict(os.environ, PYTHONPATH=str(target))
+    res = subprocess.run(
+        [sys.executable, "-c", "from halfcar_sym.cli import main; raise SystemExit(main(['coefficients', '--json']))"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+    )
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["degree"] == {"P": 6, "Q": 4}
+    where = subprocess.run(
+        [sys.executable, "-c", "import halfcar_sym.generated.halfcar as h; print(h.__file__)"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+        check=True,
+    )
+    assert where.stdout.strip().startswith(str(target)), "the installed copy, not the source tree, must be used"
