@@ -1,0 +1,291 @@
+"""Real-coefficient polynomial kernels (numba, arrays only), coefficients highest degree first.
+
+Used on the hot path of the stability chart: Horner evaluation, Taylor
+shift, ``|c(i w)|^2`` as a polynomial in ``z = w^2``, isolation of the real
+roots in an interval by the derivative chain (each root bracketed between
+two roots of the derivative, then bisected to machine precision), and the
+Routh count of roots in the closed right half plane.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: |value| at a critical point below this times the sum of |terms| counts as a double root.
+DOUBLE_ROOT = 1e-12
+
+
+@njit(cache=True)
+def horner(c, x):
+    """``c(x)`` for real ``x``."""
+    acc = 0.0
+    for k in range(c.shape[0]):
+        acc = acc * x + c[k]
+    return acc
+
+
+@njit(cache=True)
+def horner_abs(c, x):
+    """``sum |c_k| |x|^k``: the size of the terms of ``c(x)`` (for rounding-error scales)."""
+    acc = 0.0
+    ax = abs(x)
+    for k in range(c.shape[0]):
+        acc = acc * ax + abs(c[k])
+    return acc
+
+
+@njit(cache=True)
+def horner_complex(c, s):
+    """``c(s)`` and ``c'(s)`` for complex ``s``."""
+    value = 0j
+    deriv = 0j
+    for k in range(c.shape[0]):
+        deriv = deriv * s + value
+        value = value * s + c[k]
+    return value, deriv
+
+
+@njit(cache=True)
+def derivative(c):
+    """Coefficients of ``c'``."""
+    n = c.shape[0] - 1
+    if n == 0:
+        return np.zeros(1)
+    d = np.empty(n)
+    for k in range(n):
+        d[k] = c[k] * (n - k)
+    return d
+
+
+@njit(cache=True)
+def trim(c):
+    """``c`` without leading zero coefficients (at least one coefficient kept)."""
+    k = 0
+    while k < c.shape[0] - 1 and c[k] == 0.0:
+        k += 1
+    return c[k:].copy()
+
+
+@njit(cache=True)
+def shift(c, a):
+    """Coefficients of ``c(z + a)`` (repeated synthetic division)."""
+    out = c.copy()
+    n = out.shape[0]
+    for i in range(n - 1):
+        for j in range(1, n - i):
+            out[j] += a * out[j - 1]
+    return out
+
+
+@njit(cache=True)
+def square_magnitude(c):
+    """Coefficients in ``z = w^2`` of ``|c(i w)|^2 = c(i w) c(-i w)`` (degree ``deg c``)."""
+    n = c.shape[0] - 1
+    # product c(s) c(-s), ascending powers
+    asc = c[::-1]
+    prod = np.zeros(2 * n + 1)
+    for j in range(n + 1):
+        for k in range(n + 1):
+            sign = -1.0 if k % 2 == 1 else 1.0
+            prod[j + k] += asc[j] * asc[k] * sign
+    # even powers s^(2m) -> (-z)^m
+    out = np.empty(n + 1)
+    for m in range(n + 1):
+        out[n - m] = prod[2 * m] * (-1.0 if m % 2 == 1 else 1.0)
+    return out
+
+
+@njit(cache=True)
+def linear_combination(a, b, beta):
+    """Coefficients of ``a + beta b`` (``b`` of degree <= ``deg a``, aligned at the constant term)."""
+    out = a.copy()
+    off = a.shape[0] - b.shape[0]
+    for k in range(b.shape[0]):
+        out[off + k] += beta * b[k]
+    return out
+
+
+@njit(cache=True)
+def root_bound(c):
+    """Fujiwara's bound on the moduli of the roots of ``c`` (leading coefficient non-zero)."""
+    n = c.shape[0] - 1
+    bound = 0.0
+    for k in range(1, n + 1):
+        ratio = abs(c[k] / c[0])
+        if k == n:
+            ratio *= 0.5
+        r = ratio ** (1.0 / k)
+        if r > bound:
+            bound = r
+    return 2.0 * bound
+
+
+@njit(cache=True)
+def _bracketed_root(c, lo, hi, flo, fhi):
+    """The root of ``c`` in ``[lo, hi]`` where ``c(lo) = flo`` and ``c(hi) = fhi`` differ in sign.
+
+    Illinois steps, with a bisection step whenever the bracket failed to halve.
+    """
+    x = 0.5 * (lo + hi)
+    side = 0
+    bisect = False
+    for _ in range(400):
+        width = hi - lo
+        if bisect:
+            x = 0.5 * (lo + hi)
+        else:
+            x = (lo * fhi - hi * flo) / (fhi - flo)
+            if not (lo < x < hi):
+                x = 0.5 * (lo + hi)
+        if x <= lo or x >= hi:
+            break
+        fx = horner(c, x)
+        if fx == 0.0:
+            return x
+        if (fx > 0.0) == (fhi > 0.0):
+            hi, fhi = x, fx
+            if side == -1:
+                flo *= 0.5
+            side = -1
+        else:
+            lo, flo = x, fx
+            if side == 1:
+                fhi *= 0.5
+            side = 1
+        bisect = hi - lo > 0.5 * width
+        if hi - lo <= 4e-16 * max(abs(lo), abs(hi)):
+            break
+    return x
+
+
+@njit(cache=True)
+def _roots_between(c, points, n_points, roots, mult):
+    """Roots of ``c`` (monotone between consecutive ``points``); returns how many, multiplicity 1 or 2."""
+    count = 0
+    scale_lo = horner_abs(c, points[0])
+    f_lo = horner(c, points[0])
+    zero_lo = abs(f_lo) <= DOUBLE_ROOT * scale_lo
+    for i in range(n_points - 1):
+        a, b = points[i], points[i + 1]
+        f_b = horner(c, b)
+        zero_b = abs(f_b) <= DOUBLE_ROOT * horner_abs(c, b)
+        if not zero_lo and not zero_b and (f_lo > 0.0) != (f_b > 0.0):
+            roots[count] = _bracketed_root(c, a, b, f_lo, f_b)
+            mult[count] = 1
+            count += 1
+        if zero_b and i < n_points - 2:
+            # an interior critical point where c vanishes: a double (touching) root
+            roots[count] = b
+            mult[count] = 2
+            count += 1
+        f_lo, zero_lo = f_b, zero_b
+    return count
+
+
+@njit(cache=True)
+def real_roots(c, lo, hi):
+    """Real roots of ``c`` in the open interval ``(lo, hi)``, ascending, and their multiplicity (1, or 2 = touching).
+
+    Each root of ``c`` is bracketed between consecutive real roots of ``c'``
+    (found the same way, recursively), so none is missed; a root where ``c``
+    and ``c'`` vanish together (``|c| < DOUBLE_ROOT`` x term size) is reported
+    once with multiplicity 2.  Roots of higher multiplicity are not resolved.
+    """
+    c = trim(c)
+    n = c.shape[0] - 1
+    roots = np.empty(max(n, 1))
+    mult = np.zeros(max(n, 1), dtype=np.int64)
+    if n < 1:
+        return roots[:0], mult[:0]
+    # derivative chain: chain[m] = c^(m), m = 0..n-1
+    chain = np.zeros((n, n + 1))
+    chain[0, :] = c
+    for m in range(1, n):
+        chain[m, : n + 1 - m] = derivative(chain[m - 1, : n + 2 - m])
+    points = np.empty(n + 2)
+    crit = np.empty(n + 1)
+    n_crit = 0  # roots of c^(m+1) inside (lo, hi), ascending
+    for m in range(n - 1, -1, -1):
+        cm = chain[m, : n + 1 - m]
+        points[0] = lo
+        for i in range(n_crit):
+            points[1 + i] = crit[i]
+        points[1 + n_crit] = hi
+        rts = np.empty(n + 1)
+        mlt = np.zeros(n + 1, dtype=np.int64)
+        k = _roots_between(cm, points, n_crit + 2, rts, mlt)
+        if m == 0:
+            for i in range(k):
+                roots[i] = rts[i]
+                mult[i] = mlt[i]
+            return roots[:k], mult[:k]
+        for i in range(k):
+            crit[i] = rts[i]
+        n_crit = k
+    return roots[:0], mult[:0]
+
+
+@njit(cache=True)
+def _eig_count(c, margin_tol):
+    """Roots of ``c`` with ``Re >= -margin_tol (1 + |root|)`` by the companion matrix (fallback of ``routh_count``)."""
+    c = trim(c)
+    n = c.shape[0] - 1
+    if n == 0:
+        return 0
+    comp = np.zeros((n, n))
+    for k in range(n):
+        comp[0, k] = -c[k + 1] / c[0]
+    for k in range(1, n):
+        comp[k, k - 1] = 1.0
+    eig = np.linalg.eigvals(comp.astype(np.complex128))
+    count = 0
+    for z in eig:
+        if z.real >= -margin_tol * (1.0 + abs(z)):
+            count += 1
+    return count
+
+
+@njit(cache=True)
+def routh_count(c):
+    """Number of roots of ``c`` with ``Re s >= 0`` (leading coefficient non-zero).
+
+    Sign changes in the first column of the Routh array; if an entry of that
+    column vanishes (or cancels to rounding level) the roots on or near the
+    imaginary axis are counted from the companion-matrix eigenvalues instead,
+    those within 1e-9 (relative) of the axis counting as unstable.
+    """
+    c = trim(c)
+    n = c.shape[0] - 1
+    if n == 0:
+        return 0
+    if c[-1] == 0.0:
+        return _eig_count(c, 1e-9)
+    width = n // 2 + 1
+    prev = np.zeros(width)
+    cur = np.zeros(width)
+    for j in range(width):
+        if 2 * j < n + 1:
+            prev[j] = c[2 * j]
+        if 2 * j + 1 < n + 1:
+            cur[j] = c[2 * j + 1]
+    changes = 0
+    first_prev = prev[0]
+    for _row in range(n):
+        pivot = cur[0]
+        if pivot == 0.0:
+            return _eig_count(c, 1e-9)
+        if (pivot > 0.0) != (first_prev > 0.0):
+            changes += 1
+        nxt = np.zeros(width)
+        for j in range(width - 1):
+            a = pivot * prev[j + 1]
+            b = first_prev * cur[j + 1]
+            value = (a - b) / pivot
+            if j == 0 and _row < n - 1 and abs(value) <= 1e-9 * (abs(a) + abs(b)) / abs(pivot):
+                return _eig_count(c, 1e-9)
+            nxt[j] = value
+        prev = cur
+        cur = nxt
+        first_prev = pivot
+    return changes
