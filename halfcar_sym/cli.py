@@ -19,6 +19,8 @@ from halfcar_sym.params import ParameterError
 COMMANDS = (
     "models",
     "coefficients",
+    "frf",
+    "optimise",
 )
 
 

@@ -1,0 +1,159 @@
+"""The constrained optimum: stable with the margin (by the roots), no worse than passive or a brute-force grid."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from halfcar_sym import ParameterError, load_model
+from halfcar_sym.analysis import chart
+from halfcar_sym.analysis.objective import Objective, ObjectiveSpec
+from halfcar_sym.analysis.optimise import NoFeasiblePoint, SearchSettings, optimise
+from halfcar_sym.analysis.roots import rightmost_roots
+from tests.cli_helpers import run_cli
+
+#: Small bounds and a coarse frequency grid keep the tests fast; the full search is timed in bench/.
+CASES = {
+    "halfcar-peak": ("halfcar", ObjectiveSpec(norm="peak", points=201), (-200000.0, 100000.0), (0.0, 0.08)),
+    "paper-rms": ("halfcar-paper", ObjectiveSpec(norm="rms", points=201), (-200000.0, 100000.0), (0.0, 0.08)),
+    "halfcar-at": ("halfcar", ObjectiveSpec(norm="at"), (-200000.0, 100000.0), (0.0, 0.08)),
+}
+MARGIN = 0.5
+GRID = 31  # brute-force grid: GRID x GRID points over the same bounds
+#: The optimum may exceed the grid's best feasible value by at most this (relative): the search is continuous,
+#: so it should be at or below every grid point; the slack covers only the polish's stopping tolerances.
+GRID_TOLERANCE = 1e-6
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def case(request):
+    name, spec, gain_bounds, delay_bounds = CASES[request.param]
+    model = load_model(name)
+    p = model.parameters()
+    settings = SearchSettings(gain_bounds=gain_bounds, delay_bounds=delay_bounds, margin=MARGIN, seed=3)
+    return model, p, spec, settings, optimise(model, p, spec, settings)
+
+
+def test_optimum_is_stable_with_the_margin_by_the_roots(case):
+    model, p, spec, settings, res = case
+    roots = rightmost_roots(model, p, res.gain, res.delay, count=8)
+    assert roots.spectral_abscissa <= -MARGIN
+    assert np.all(roots.roots.real <= -MARGIN)
+    assert res.spectral_abscissa == pytest.approx(roots.spectral_abscissa, abs=1e-9)
+    assert chart.unstable_count(model, p, res.gain, res.delay, margin=MARGIN) == 0
+    glo, ghi = settings.gain_bounds
+    tlo, thi = settings.delay_bounds
+    assert glo <= res.gain <= ghi and tlo <= res.delay <= thi
+
+
+def test_optimum_objective_is_the_objective_there(case):
+    model, p, spec, _, res = case
+    assert res.objective == pytest.approx(Objective(model, p, spec)(res.gain, res.delay), rel=1e-12)
+
+
+def test_optimum_no_worse_than_passive(case):
+    model, p, spec, _, res = case
+    passive = Objective(model, p, spec)(0.0, 0.0)
+    assert res.passive_objective == pytest.approx(passive, rel=1e-12)
+    assert res.objective <= passive
+    assert res.improvement_percent == pytest.approx(100 * (passive - res.objective) / passive, rel=1e-9)
+
+
+def test_optimum_no_worse_than_a_brute_force_grid(case):
+    model, p, spec, settings, res = case
+    J = Objective(model, p, spec)
+    best = math.inf
+    for g in np.linspace(*settings.gain_bounds, GRID):
+        for tau in np.linspace(*settings.delay_bounds, GRID):
+            if chart.is_stable(model, p, g, tau, margin=MARGIN):
+                best = min(best, J(g, tau))
+    assert math.isfinite(best)
+    assert res.objective <= best * (1 + GRID_TOLERANCE)
+
+
+def test_optimum_no_worse_than_a_fine_grid_around_it(case):
+    model, p, spec, settings, res = case
+    J = Objective(model, p, spec)
+    (glo, ghi), (tlo, thi) = settings.gain_bounds, settings.delay_bounds
+    dg, dt = 0.01 * (ghi - glo), 0.01 * (thi - tlo)
+    best = math.inf
+    for g in np.linspace(max(glo, res.gain - dg), min(ghi, res.gain + dg), 21):
+        for tau in np.linspace(max(tlo, res.delay - dt), min(thi, res.delay + dt), 21):
+            if chart.is_stable(model, p, g, tau, margin=MARGIN):
+                best = min(best, J(g, tau))
+    assert math.isfinite(best)
+    assert res.objective <= best * (1 + GRID_TOLERANCE)
+
+
+def test_paper_point_reported_with_its_feasibility(case):
+    model, p, spec, _, res = case
+    pp = res.paper_point
+    assert (pp.gain, pp.delay) == (-155000.0, 0.02)
+    roots = rightmost_roots(model, p, -155000.0, 0.02)
+    assert pp.spectral_abscissa == pytest.approx(roots.spectral_abscissa, abs=1e-9)
+    assert pp.feasible == (roots.spectral_abscissa <= -MARGIN)
+    assert pp.objective == pytest.approx(Objective(model, p, spec)(-155000.0, 0.02), rel=1e-12)
+
+
+def test_same_seed_same_answer():
+    model = load_model("halfcar")
+    p = model.parameters()
+    spec = ObjectiveSpec(norm="rms", points=101)
+    settings = SearchSettings(gain_bounds=(-160000.0, 50000.0), delay_bounds=(0.0, 0.05), seed=11, maxiter=15)
+    a, b = optimise(model, p, spec, settings), optimise(model, p, spec, settings)
+    assert (a.gain, a.delay, a.objective) == (b.gain, b.delay, b.objective)
+
+
+def test_a_margin_nothing_meets_raises():
+    model = load_model("halfcar")
+    p = model.parameters()
+    passive = rightmost_roots(model, p, 0.0, 0.0).spectral_abscissa
+    settings = SearchSettings(gain_bounds=(-1000.0, 1000.0), delay_bounds=(0.0, 0.01), margin=-passive + 1.0,
+                              maxiter=5, popsize=5)
+    with pytest.raises(NoFeasiblePoint):
+        optimise(model, p, ObjectiveSpec(norm="at"), settings)
+
+
+@pytest.mark.parametrize("kwargs", [{"gain_bounds": (1.0, -1.0)}, {"delay_bounds": (-0.1, 0.1)},
+                                    {"margin": -0.5}, {"margin": math.inf}, {"seed": -1}])
+def test_search_settings_reject_bad_input(kwargs):
+    with pytest.raises(ParameterError):
+        SearchSettings(**kwargs)
+
+
+def test_optimise_cli_json():
+    res = run_cli("optimise", "--norm", "at", "--gain-bounds", "-150000", "50000", "--delay-bounds", "0", "0.05",
+                  "--seed", "2", "--json")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    for key in ("gain", "delay", "objective", "passive_objective", "improvement_percent", "spectral_abscissa"):
+        assert isinstance(data[key], float)
+    assert data["norm"] == "at"
+    assert set(data["paper_point"]) >= {"gain", "delay", "objective", "spectral_abscissa", "feasible"}
+    assert data["paper_point"]["feasible"] is False
+    model = load_model("halfcar")
+    p = model.parameters()
+    assert rightmost_roots(model, p, data["gain"], data["delay"]).spectral_abscissa <= -0.5
+    J = Objective(model, p, ObjectiveSpec(norm="at"))
+    assert data["objective"] == pytest.approx(J(data["gain"], data["delay"]), rel=1e-12)
+    assert data["objective"] <= data["passive_objective"]
+
+
+@pytest.mark.parametrize(
+    "args, code",
+    [
+        (("--gain-bounds", "5", "1"), 2),
+        (("--delay-bounds", "-1", "1"), 2),
+        (("--margin", "-1"), 2),
+        (("--norm", "max"), 2),
+        (("--band", "3", "1"), 2),
+        (("--margin", "50", "--gain-bounds", "-10", "10", "--delay-bounds", "0", "0.001"), 3),
+    ],
+)
+def test_optimise_cli_errors_are_one_line(args, code):
+    res = run_cli("optimise", *args)
+    assert res.returncode == code
+    assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
