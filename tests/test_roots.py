@@ -79,14 +79,18 @@ def _oscillator_roots_by_newton(zeta, wn, g, tau, left, top):
         for im in np.linspace(0.0, top, 81):
             s = complex(re, im)
             for _ in range(60):
+                if abs(s) > 1e3 or s.real < left - 20.0:
+                    break
                 e = g * np.exp(-s * tau)
                 step = (s * s + 2 * zeta * wn * s + wn * wn + e) / (2 * s + 2 * zeta * wn - tau * e)
                 s -= step
-                if abs(step) < 1e-14 * max(1.0, abs(s)) or abs(s) > 1e3:
+                if abs(step) < 1e-14 * max(1.0, abs(s)):
                     break
+            if abs(s) > 1e3 or s.real < left - 20.0:
+                continue
             residual = abs(s * s + 2 * zeta * wn * s + wn * wn + g * np.exp(-s * tau))
             new = all(abs(s - f) > 1e-8 for f in found)
-            if abs(s) < 1e3 and residual < 1e-9 * max(1.0, abs(s) ** 2) and new and s.imag >= -1e-12:
+            if residual < 1e-9 * max(1.0, abs(s) ** 2) and new and s.imag >= -1e-12:
                 found.append(s)
     full = found + [z.conjugate() for z in found if abs(z.imag) > 1e-9]
     return np.array(sorted(full, key=lambda z: (-z.real, -z.imag)))
