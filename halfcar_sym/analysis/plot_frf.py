@@ -27,13 +27,14 @@ def frf_figure(
     passive_objective: np.ndarray | None,
     weights: tuple[float, float],
     stable: bool,
+    gain_unit: str = "N/m",
 ) -> Figure:
     """Objective (top, if given) and each output in ``outputs`` (bottom), in dB against frequency in Hz."""
     panels = 2 if objective is not None else 1
     fig = Figure(figsize=(7.5, 3.2 * panels + 0.6), layout="constrained")
     axes = fig.subplots(panels, 1, sharex=True, squeeze=False)[:, 0]
     f = closed.frequency_hz
-    label = f"delayed feedback g = {closed.gain:g} N/m, tau = {closed.delay:g} s"
+    label = f"delayed feedback g = {closed.gain:g} {gain_unit}, tau = {closed.delay:g} s"
     if not stable:
         label += " (unstable: formal only)"
     if objective is not None:

@@ -67,7 +67,7 @@ def _csv_columns(
     return header, columns
 
 
-def _summary(closed, passive, outputs, obj, obj_passive, verdict: Feasibility) -> str:
+def _summary(closed, passive, outputs, obj, obj_passive, verdict: Feasibility, unit: str) -> str:
     f = closed.frequency_hz
     rows = []
     items = [(n, closed.amplitude(n), passive.amplitude(n)) for n in outputs]
@@ -79,7 +79,7 @@ def _summary(closed, passive, outputs, obj, obj_passive, verdict: Feasibility) -
     head = ["response (SI unit/N)", "peak, feedback", "at Hz", "peak, passive", "at Hz"]
     state = "stable" if verdict.feasible else "UNSTABLE (closed-loop response only formal)"
     lines = [
-        f"g = {closed.gain:g} N/m, tau = {closed.delay:g} s: {state}; "
+        f"g = {closed.gain:g} {unit}, tau = {closed.delay:g} s: {state}; "
         f"spectral abscissa {verdict.spectral_abscissa:.6g} 1/s",
         table(rows, head),
     ]
@@ -97,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
     outputs = displacement_outputs(model)
     obj, obj_passive = _objective(closed, weights), _objective(passive, weights)
     verdict = feasibility(model, p, args.gain, tau, margin=0.0)
+    unit = model.kernels.GAIN_UNIT
     if not verdict.agree:
         print(
             f"halfcar frf: warning: the stability verdicts disagree at (g, tau) = ({args.gain:g}, {tau:g}) "
@@ -106,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
         )
     if not verdict.feasible:
         print(
-            f"halfcar frf: warning: (g, tau) = ({args.gain:g} N/m, {tau:g} s) is unstable "
+            f"halfcar frf: warning: (g, tau) = ({args.gain:g} {unit}, {tau:g} s) is unstable "
             f"(spectral abscissa {verdict.spectral_abscissa:.4g} 1/s): the closed-loop response is only formal",
             file=sys.stderr,
         )
@@ -115,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     header, columns = _csv_columns(closed, passive, outputs, obj, obj_passive)
     csv_path = write_csv(out / "frf.csv", header, columns)
-    fig = frf_figure(closed, passive, outputs, obj, obj_passive, weights, verdict.feasible)
+    fig = frf_figure(closed, passive, outputs, obj, obj_passive, weights, verdict.feasible, unit)
     png_path = save_figure(fig, out / "frf.png")
     if args.json:
         print_json(
@@ -134,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
             }
         )
         return 0
-    print(_summary(closed, passive, outputs, obj, obj_passive, verdict))
+    print(_summary(closed, passive, outputs, obj, obj_passive, verdict, unit))
     print(f"wrote {csv_path} and {png_path}")
     return 0
 
@@ -142,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``frf`` to the subcommands."""
     parser = sub.add_parser("frf", help="frequency response of each output and of the objective, with the passive")
-    parser.add_argument("--gain", type=number, required=True, metavar="G", help="feedback gain g (N/m)")
+    parser.add_argument("--gain", type=number, required=True, metavar="G", help="feedback gain g (N/m for a half-car)")
     parser.add_argument("--delay", type=number, required=True, metavar="T", help="feedback delay tau (s)")
     lo, hi = DEFAULT_BAND_HZ
     parser.add_argument(
