@@ -21,6 +21,7 @@ COMMANDS = (
     "coefficients",
     "frf",
     "optimise",
+    "sweep",
     "simulate",
 )
 

@@ -1,0 +1,113 @@
+"""Summary statistics and histograms of a finished sweep.
+
+Probability of stability: ``k / n`` with the Clopper-Pearson ("exact")
+two-sided 95 % interval, ``[B(0.025; k, n - k + 1), B(0.975; k + 1, n - k)]``
+from Beta quantiles (``0`` and ``1`` at ``k = 0`` and ``k = n``).  It treats
+the samples as independent draws; Sobol and Latin hypercube points are more
+even than that, so for them the interval is conservative.
+
+Sensitivity: Spearman rank correlations (``halfcar_sym.analysis.sensitivity``)
+of every varied parameter with one output (the spectral abscissa for
+``stability``, the re-optimised objective for ``optimise``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import beta
+
+from halfcar_sym.analysis import sensitivity
+
+CI_METHOD = "clopper-pearson"
+
+
+def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Two-sided Clopper-Pearson interval of a binomial proportion ``k / n`` at ``level``."""
+    if n < 1 or not 0 <= k <= n:
+        raise ValueError(f"need 0 <= k <= n and n >= 1, got k={k}, n={n}")
+    alpha = 1.0 - level
+    lo = 0.0 if k == 0 else float(beta.ppf(alpha / 2, k, n - k + 1))
+    hi = 1.0 if k == n else float(beta.ppf(1 - alpha / 2, k + 1, n - k))
+    return lo, hi
+
+
+def spread(values: np.ndarray) -> dict[str, float | None]:
+    """``{"min", "median", "max"}`` of the finite values (``None`` when there are none)."""
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return {"min": None, "median": None, "max": None}
+    return {"min": float(v.min()), "median": float(np.median(v)), "max": float(v.max())}
+
+
+def summarise(table: Mapping[str, np.ndarray], varied: Sequence[str], sensitivity_output: str) -> dict:
+    """The summary of a sweep's full table (every chunk): probability, CI, gain bound, sensitivity."""
+    stable = np.asarray(table["stable"], dtype=bool)
+    n = int(stable.size)
+    k = int(stable.sum())
+    lo, hi = clopper_pearson(k, n)
+    x = np.column_stack([table[name] for name in varied])
+    rho = sensitivity.spearman(x, table[sensitivity_output])
+    ranked = sensitivity.ranking(varied, rho)
+    failed = int(np.count_nonzero(~np.isfinite(np.asarray(table["spectral_abscissa"], dtype=float))))
+    return {
+        "samples": n,
+        "stable_samples": k,
+        "stable_probability": k / n,
+        "ci95": [lo, hi],
+        "ci_method": CI_METHOD,
+        "spectral_abscissa": spread(table["spectral_abscissa"]),
+        "gain_bound": spread(table["gain_bound"]),
+        "sensitivity": {name: value for name, value in ranked},
+        "sensitivity_method": f"{sensitivity.METHOD} with {sensitivity_output}",
+        "failed_samples": failed,
+    }
+
+
+def histogram_figure(values: np.ndarray, label: str, split: np.ndarray | None = None, bins: int = 50):
+    """A histogram figure of the finite ``values``; with ``split`` (bool) stable/unstable stacked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    v = np.asarray(values, dtype=np.float64)
+    finite = np.isfinite(v)
+    fig = Figure(figsize=(6.0, 3.6))
+    ax = fig.add_subplot(1, 1, 1)
+    if finite.any():
+        lo, hi = float(v[finite].min()), float(v[finite].max())
+        if hi <= lo:  # every value the same (e.g. a zero-width sweep): one narrow bin around it
+            half = max(abs(lo) * 1e-3, 1e-12)
+            lo, hi = lo - half, hi + half
+        edges = np.linspace(lo, hi, bins + 1)
+        if split is None:
+            ax.hist(v[finite], bins=edges, color="tab:blue")
+        else:
+            s = np.asarray(split, dtype=bool)
+            ax.hist([v[finite & s], v[finite & ~s]], bins=edges, stacked=True, color=["tab:green", "tab:red"],
+                    label=["stable", "unstable"])
+            ax.legend()
+    ax.set_xlabel(label)
+    ax.set_ylabel("samples")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def write_histograms(table: Mapping[str, np.ndarray], out: Path, columns: Mapping[str, str]) -> list[Path]:
+    """PNG histograms ``hist_<column>.png`` of each ``columns`` entry (``{column: axis label}``)."""
+    from halfcar_sym.io import save_figure
+
+    files = []
+    for column, label in columns.items():
+        split = table["stable"] if column == "spectral_abscissa" else None
+        fig = histogram_figure(table[column], label, split)
+        files.append(save_figure(fig, Path(out) / f"hist_{column}.png"))
+    return files
+
+
+__all__ = ["CI_METHOD", "clopper_pearson", "histogram_figure", "spread", "summarise", "write_histograms"]

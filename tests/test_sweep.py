@@ -1,0 +1,359 @@
+"""Robustness sweeps on a real dask.distributed LocalCluster (2 worker processes, 1 thread each).
+
+Each test checks numbers against an independent source: the serial in-process
+run, the spectral abscissa and the root count at the nominal parameters,
+closed forms (the ``s = 0`` boundary ``g = -ke``, binomial tails, the crossing
+curve ``|P(i w) / Q(i w)|`` on a dense grid) or SciPy's own statistics.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import sys
+import time
+
+import numpy as np
+import pytest
+from scipy.stats import binom, spearmanr
+
+from halfcar_sym import load_model
+from halfcar_sym.analysis import chart, roots, sensitivity
+from halfcar_sym.analysis.sampling import parse_vary
+from halfcar_sym.analysis.sweep import SweepConfig, read_results, run_chunk, run_sweep
+from halfcar_sym.analysis.sweep_dask import connect  # dask.distributed is a test dependency: no skip
+from halfcar_sym.analysis.sweep_files import chunk_name, intervals_column, read_chunk, write_chunk
+from halfcar_sym.analysis.sweep_summary import clopper_pearson
+from halfcar_sym.cli import main as cli_main
+from halfcar_sym.params import ParameterError
+from tests.cli_helpers import run_cli
+
+MODEL = load_model("halfcar")
+P0 = MODEL.defaults
+# Below -ke = -150000 N/m a real root crosses s = 0, so with ke varied +-20 % the verdict is mixed.
+GAIN, DELAY = -140000.0, 0.01
+VARY = ["ke=+-20%", "me=+-20%", "mc=+-10%"]
+
+
+def config(samples: int = 48, chunk: int = 6, vary=VARY, gain=GAIN, delay=DELAY, fmt="parquet", seed=0):
+    specs = parse_vary(vary, MODEL, P0)
+    return SweepConfig("halfcar", tuple(P0), specs, samples, gain, delay, seed=seed, chunk=chunk, fmt=fmt)
+
+
+@pytest.fixture(scope="module")
+def client():
+    """One 2-worker LocalCluster for the module."""
+    with connect(workers=2) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def serial_run(tmp_path_factory):
+    """The reference: the same sweep run serially in this process."""
+    out = tmp_path_factory.mktemp("serial")
+    return run_sweep(config(), out)
+
+
+def chunk_bytes(out, cfg) -> list[bytes]:
+    return [(out / chunk_name(i, cfg.fmt)).read_bytes() for i in range(cfg.n_chunks)]
+
+
+def test_distributed_equals_serial(client, serial_run, tmp_path):
+    cfg = config()
+    res = run_sweep(cfg, tmp_path, client)
+    assert sorted(res.computed) == list(range(cfg.n_chunks)) and res.skipped == []
+    ref, got = read_results(serial_run.out), read_results(tmp_path)
+    for name in ref:
+        if name == "stable_delay_intervals":
+            assert all(np.array_equal(a, b) for a, b in zip(ref[name], got[name]))
+        else:
+            np.testing.assert_array_equal(got[name], ref[name], err_msg=name)
+    assert chunk_bytes(tmp_path, cfg) == chunk_bytes(serial_run.out, cfg)  # identical files, byte for byte
+    for key in ("samples", "stable_probability", "ci95", "gain_bound", "sensitivity", "spectral_abscissa"):
+        assert res.summary[key] == serial_run.summary[key]
+    # The mixture is real: some samples stable, some not, and both verdicts agree on each.
+    assert 0 < res.summary["stable_samples"] < cfg.samples
+    assert res.summary["verdict_disagreements"] == 0
+
+
+def test_serial_results_against_independent_checks(serial_run):
+    t = read_results(serial_run.out)
+    # s = 0 is a root when g = -P(0)/Q(0) = -ke; with only that real root unstable here, stable <=> ke > -g.
+    np.testing.assert_array_equal(t["stable"], t["ke"] > -GAIN)
+    np.testing.assert_array_equal(t["stable"], t["unstable_roots"] == 0)
+    np.testing.assert_array_equal(t["sample"], np.arange(48))
+    for i in (0, 7, 31):
+        p = MODEL.parameters(ke=t["ke"][i], me=t["me"][i], mc=t["mc"][i])
+        # The gain bound: the minimum of |P(i w) / Q(i w)| on a dense frequency grid (a second method).
+        P, Q = MODEL.kernels.char_coeffs(p)
+        w = np.linspace(1e-3, 400.0, 400_001)
+        dense = np.min(np.abs(np.polyval(P, 1j * w) / np.polyval(Q, 1j * w)))
+        assert t["gain_bound"][i] == pytest.approx(dense, rel=1e-6)
+        assert t["gain_bound"][i] <= dense
+        # Stable delay intervals: the spectral abscissa is negative inside, positive between them.
+        ivs = t["stable_delay_intervals"][i]
+        for a, b in ivs:
+            assert roots.spectral_abscissa(MODEL, p, GAIN, 0.5 * (a + b)) < 0
+        for (_, b), (a2, _) in zip(ivs[:-1], ivs[1:]):
+            assert roots.spectral_abscissa(MODEL, p, GAIN, 0.5 * (b + a2)) > 0
+        if t["stable"][i]:
+            assert t["delay_interval_lo"][i] <= DELAY < t["delay_interval_hi"][i]
+        else:
+            assert np.isnan(t["delay_interval_lo"][i])
+    # Sensitivity = Spearman's rho, as SciPy computes it; ke (the s = 0 boundary) matters most, and a
+    # larger ke is more stable (negative rho with the spectral abscissa).
+    rho = serial_run.summary["sensitivity"]
+    for name in ("ke", "me", "mc"):
+        assert rho[name] == pytest.approx(spearmanr(t[name], t["spectral_abscissa"]).statistic, abs=1e-12)
+    assert list(rho)[0] == "ke" and rho["ke"] < -0.5
+    k, n = int(t["stable"].sum()), t["stable"].size
+    assert serial_run.summary["ci95"] == list(clopper_pearson(k, n))
+
+
+def test_killed_worker_still_gives_every_sample_once(client, serial_run, tmp_path):
+    cfg = config()
+    pids = client.run(os.getpid)
+    victim = next(iter(pids.values()))
+    killed = []
+
+    def kill_after_first(done, total):
+        if not killed:
+            os.kill(victim, signal.SIGKILL)  # a worker process dies with chunks in flight
+            killed.append(done)
+
+    res = run_sweep(cfg, tmp_path, client, progress=kill_after_first, window=4)
+    assert killed and sorted(res.computed) == list(range(cfg.n_chunks))
+    t = read_results(tmp_path)
+    np.testing.assert_array_equal(t["sample"], np.arange(cfg.samples))  # every sample, exactly once
+    assert chunk_bytes(tmp_path, cfg) == chunk_bytes(serial_run.out, cfg)
+    client.wait_for_workers(2, timeout=60)
+    assert victim not in client.run(os.getpid).values()  # the nanny replaced the dead worker
+
+
+def test_resume_skips_finished_chunks(client, serial_run, tmp_path):
+    cfg = config()
+
+    def stop_after_three(done, total):
+        if done == 3:
+            raise KeyboardInterrupt  # as if the user pressed Ctrl-C
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(cfg, tmp_path, client, progress=stop_after_three)
+    first = sorted(tmp_path.glob("chunk-*.parquet"))
+    assert len(first) == 3 and not (tmp_path / "summary.json").exists()
+    stamps = {p.name: p.stat().st_mtime_ns for p in first}
+    time.sleep(0.01)
+    res = run_sweep(cfg, tmp_path, client)
+    done_first = sorted(int(p.stem.split("-")[1]) for p in first)
+    assert res.skipped == done_first
+    assert sorted(res.computed) == [i for i in range(cfg.n_chunks) if i not in done_first]
+    assert {p.name: p.stat().st_mtime_ns for p in first} == stamps  # not rewritten
+    assert chunk_bytes(tmp_path, cfg) == chunk_bytes(serial_run.out, cfg)
+    assert res.summary["skipped_chunks"] == 3 and res.summary["computed_chunks"] == cfg.n_chunks - 3
+    # A third run finds everything on disk and computes nothing.
+    again = run_sweep(cfg, tmp_path, None)
+    assert again.computed == [] and again.summary["stable_probability"] == res.summary["stable_probability"]
+
+
+def test_resume_refuses_a_different_sweep(serial_run):
+    with pytest.raises(ParameterError, match="holds a different sweep .*seed"):
+        run_sweep(config(seed=1), serial_run.out)
+
+
+@pytest.mark.parametrize(("gain", "delay"), [(GAIN, DELAY), (-160000.0, 0.01), (120000.0, 0.05)])
+def test_zero_width_ranges_reproduce_the_nominal_verdict(gain, delay):
+    cfg = config(samples=8, chunk=4, vary=["ke=+-0%", "me=60:60", "mc=normal:690:0"], gain=gain, delay=delay)
+    res = run_sweep(cfg)
+    t = res.summary
+    nominal = roots.spectral_abscissa(MODEL, P0, gain, delay)
+    stable = chart.is_stable(MODEL, P0, gain, delay)
+    assert (nominal < 0) == stable
+    assert t["spectral_abscissa"]["min"] == t["spectral_abscissa"]["max"] == nominal
+    assert t["stable_probability"] == (1.0 if stable else 0.0)
+    lo, hi = t["ci95"]
+    # Clopper-Pearson at k = 0 or k = n has the closed form 1 - (0.025)^(1/n) (or its mirror).
+    edge = 0.025 ** (1 / 8)
+    assert (lo, hi) == pytest.approx((edge, 1.0) if stable else (0.0, 1.0 - edge), rel=1e-12)
+    assert all(v is None or np.isnan(v) for v in t["sensitivity"].values())  # nothing varies
+
+
+def test_workers_are_single_threaded_and_free_of_sympy(client):
+    def probe():
+        import numba
+
+        return "sympy" in sys.modules, numba.get_num_threads(), os.environ.get("NUMBA_NUM_THREADS")
+
+    for has_sympy, threads, env in client.run(probe).values():
+        assert not has_sympy and threads == 1 and env == "1"
+    assert sum(client.nthreads().values()) == 2
+
+
+def test_chunk_is_a_pure_function():
+    rows = np.repeat(P0[None, :], 3, axis=0)
+    rows[:, 6] = [130000.0, 150000.0, 170000.0]
+    a = run_chunk("halfcar", rows, GAIN, DELAY)
+    b = run_chunk("halfcar", rows[::-1].copy(), GAIN, DELAY)
+    for name in ("spectral_abscissa", "stable", "gain_bound", "delay_interval_hi"):
+        np.testing.assert_array_equal(a[name], b[name][::-1])
+    assert list(a["stable"]) == [False, True, True]
+
+
+def test_optimise_analysis_gives_feasible_per_sample_optima(tmp_path):
+    from halfcar_sym.analysis.optimise import DEFAULT_MARGIN
+
+    specs = parse_vary(["ke=+-10%", "me=+-10%"], MODEL, P0)
+    cfg = SweepConfig("halfcar", tuple(P0), specs, 2, 0.0, 0.0, analysis="optimise", chunk=1)
+    res = run_sweep(cfg, tmp_path)
+    t = read_results(tmp_path)
+    assert res.summary["stable_probability"] == 1.0 and res.summary["gain"] is None
+    a = DEFAULT_MARGIN
+    for i in range(2):
+        p = MODEL.parameters(ke=t["ke"][i], me=t["me"][i])
+        g, tau = t["gain"][i], t["delay"][i]
+        assert chart.unstable_count(MODEL, p, g, tau, margin=a) == 0
+        assert roots.spectral_abscissa(MODEL, p, g, tau) <= -a + 1e-6
+        assert t["objective"][i] < t["passive_objective"][i]
+        # Each optimum lies on the margin's real-root boundary: s = -a solves P(s) + g e^{-s tau} Q(s) = 0,
+        # i.e. g = -P(-a) / (e^{a tau} Q(-a)) -- a closed form that moves with the sample's ke.
+        P, Q = MODEL.kernels.char_coeffs(p)
+        assert g == pytest.approx(-np.polyval(P, -a) / (np.exp(a * tau) * np.polyval(Q, -a)), rel=1e-6)
+
+
+@pytest.mark.parametrize("fmt", ["parquet", "csv"])
+def test_chunk_files_round_trip_exactly(tmp_path, fmt):
+    schema = (("sample", "int"), ("x", "float"), ("stable", "bool"), ("iv", "intervals"))
+    table = {
+        "sample": np.arange(4, dtype=np.int64),
+        "x": np.array([0.1, 1 / 3, np.inf, np.nan]),
+        "stable": np.array([True, False, True, False]),
+        "iv": intervals_column([[(0.0, 0.1), (0.2, 1 / 7)], [], [(0.0, np.pi)], [(1e-300, 0.2)]]),
+    }
+    path = write_chunk(tmp_path / chunk_name(0, fmt), schema, table, fmt)
+    back = read_chunk(path, schema)
+    np.testing.assert_array_equal(back["sample"], table["sample"])
+    np.testing.assert_array_equal(back["x"], table["x"])
+    np.testing.assert_array_equal(back["stable"], table["stable"])
+    assert all(np.array_equal(a, b) for a, b in zip(back["iv"], table["iv"]))
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]  # no temporary file left behind
+
+
+def test_csv_and_parquet_sweeps_agree(tmp_path):
+    a = run_sweep(config(samples=8, chunk=4), tmp_path / "a")
+    b = run_sweep(config(samples=8, chunk=4, fmt="csv"), tmp_path / "b")
+    ta, tb = read_results(a.out), read_results(b.out)
+    for name in ("sample", "ke", "spectral_abscissa", "stable", "gain_bound", "delay_interval_hi"):
+        np.testing.assert_array_equal(ta[name], tb[name])
+    assert (tmp_path / "b" / "chunk-000001.csv").exists()
+
+
+@pytest.mark.parametrize(("k", "n"), [(0, 10), (3, 10), (10, 10), (512, 1000), (1, 2)])
+def test_clopper_pearson_against_binomial_tails(k, n):
+    lo, hi = clopper_pearson(k, n)
+    # The exact interval's ends are where the binomial tails equal alpha / 2 = 0.025.
+    if k > 0:
+        assert binom.sf(k - 1, n, lo) == pytest.approx(0.025, rel=1e-8)
+    else:
+        assert lo == 0.0 and hi == pytest.approx(1 - 0.025 ** (1 / n), rel=1e-12)
+    if k < n:
+        assert binom.cdf(k, n, hi) == pytest.approx(0.025, rel=1e-8)
+    else:
+        assert hi == 1.0 and lo == pytest.approx(0.025 ** (1 / n), rel=1e-12)
+
+
+def test_spearman_against_scipy():
+    rng = np.random.default_rng(4)
+    x = np.column_stack([rng.normal(size=200), rng.integers(0, 5, size=200), np.full(200, 2.0)])
+    y = np.exp(x[:, 0]) + 0.3 * rng.normal(size=200)
+    rho = sensitivity.spearman(x, y)
+    assert rho[0] == pytest.approx(spearmanr(x[:, 0], y).statistic, abs=1e-12)
+    assert rho[1] == pytest.approx(spearmanr(x[:, 1], y).statistic, abs=1e-12)  # with ties
+    assert np.isnan(rho[2])  # a constant parameter has no correlation
+    assert sensitivity.spearman(x[:, :1], np.exp(3 * x[:, 0]))[0] == pytest.approx(1.0, abs=1e-15)
+    assert [n for n, _ in sensitivity.ranking(["a", "b", "c"], np.array([0.1, -0.9, np.nan]))] == ["b", "a", "c"]
+
+
+# ---------------------------------------------------------------------------------------------- CLI
+
+
+def main_in_process(*args: str, capsys) -> tuple[int, str, str]:
+    """``halfcar ARGS`` through ``halfcar_sym.cli.main`` in this process: (exit code, stdout, stderr)."""
+    try:
+        code = cli_main(list(args))
+    except SystemExit as exc:  # argparse errors exit 2 with one line
+        code = int(exc.code)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--vary", "mass=+-10%"], "unknown parameter 'mass'"),
+        (["--vary", "me=+-150%"], "breaks the constraint me > 0"),
+        (["--vary", "me=normal:60:20"], "checked at MEAN +- 5 SD"),
+        (["--vary", "ke=1:2:3"], "expected +-P%"),
+        (["--vary", "ke=+-1%", "--gain", "1000"], "give both --gain and --delay"),
+        (["--vary", "ke=+-1%", "--analysis", "optimise", "--gain", "1", "--delay", "0"], "drop --gain"),
+        (["--vary", "ke=+-1%", "--gain", "1", "--delay", "-1"], "must be >= 0"),
+        (["--vary", "ke=+-1%", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "not allowed with"),
+    ],
+)
+def test_cli_bad_input_is_one_line_exit_2(args, message, capsys):
+    code, _, err = main_in_process("sweep", "--samples", "4", *args, capsys=capsys)
+    assert code == 2, err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_cli_bad_vary_in_a_subprocess():
+    res = run_cli("sweep", "--samples", "4", "--vary", "me=+-150%", "--gain", "1", "--delay", "0")
+    assert res.returncode == 2 and res.stdout == ""
+    assert res.stderr.count("\n") == 1 and "breaks the constraint me > 0" in res.stderr
+
+
+def test_cli_refuses_a_foreign_out_folder(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("mine")
+    code, _, err = main_in_process("sweep", "--samples", "4", "--vary", "ke=+-1%", "--gain", "1", "--delay", "0",
+                                   "--out", str(tmp_path), capsys=capsys)
+    assert code == 2 and "holds no sweep.json" in err and err.count("\n") == 1
+    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+
+
+def test_cli_unreachable_scheduler_fails_fast(tmp_path):
+    with socket.socket() as s:  # a port that nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.perf_counter()
+    res = run_cli("sweep", "--samples", "4", "--vary", "ke=+-1%", "--gain", "1", "--delay", "0",
+                  "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "1", "--out", str(tmp_path / "o"))
+    assert res.returncode == 2, res.stderr
+    assert "cannot reach the scheduler" in res.stderr and res.stderr.count("\n") == 1
+    assert time.perf_counter() - t0 < 15
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_json_with_the_nominal_optimum(tmp_path):
+    from halfcar_sym.analysis.optimise import optimise
+
+    out = tmp_path / "run"
+    res = run_cli("sweep", "--samples", "8", "--chunk", "4", "--vary", "ke=+-5%", "--vary", "ce=+-5%",
+                  "--workers", "1", "--out", str(out), "--format", "csv", "--json")
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout)
+    best = optimise(MODEL, P0)
+    assert (summary["gain"], summary["delay"]) == (best.gain, best.delay)
+    for key in ("samples", "stable_probability", "ci95", "gain_bound", "sensitivity", "files", "seconds"):
+        assert key in summary
+    t = read_results(out)
+    assert summary["samples"] == 8 and summary["stable_probability"] == t["stable"].mean()
+    assert summary["gain_bound"]["max"] == t["gain_bound"].max()
+    assert set(summary["sensitivity"]) == {"ke", "ce"}
+    names = sorted(os.path.basename(f) for f in summary["files"])
+    assert names == ["chunk-000000.csv", "chunk-000001.csv", "hist_gain_bound.png", "hist_spectral_abscissa.png",
+                     "summary.json"]
+    assert json.loads((out / "summary.json").read_text())["stable_probability"] == summary["stable_probability"]
+    # The nominal optimum sits just above the s = 0 boundary g = -ke (its rightmost root is the real one at
+    # Re s = -margin), so a sample is stable exactly when its ke exceeds -g.
+    np.testing.assert_array_equal(t["stable"], t["ke"] > -summary["gain"])
+    assert 0 < summary["stable_probability"] < 1
