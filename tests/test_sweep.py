@@ -12,6 +12,7 @@ import json
 import os
 import signal
 import socket
+import subprocess
 import sys
 import time
 
@@ -333,13 +334,36 @@ def test_cli_unreachable_scheduler_fails_fast(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_cli_on_an_existing_cluster(client, serial_run, tmp_path):
+    before = sorted(client.nthreads())
+    argv = [a for v in VARY for a in ("--vary", v)]
+    res = run_cli("sweep", *argv, "--samples", "48", "--chunk", "6", "--gain", str(GAIN), "--delay", str(DELAY),
+                  "--scheduler", client.scheduler.address, "--out", str(tmp_path), "--json")
+    assert res.returncode == 0, res.stderr
+    assert chunk_bytes(tmp_path, config()) == chunk_bytes(serial_run.out, config())
+    assert json.loads(res.stdout)["stable_probability"] == serial_run.summary["stable_probability"]
+    assert sorted(client.nthreads()) == before  # same workers, still running
+    assert "halfcar-sweep-warm-kernels" not in client.run_on_scheduler(lambda dask_scheduler: list(
+        dask_scheduler.worker_plugins))
+
+
 def test_cli_json_with_the_nominal_optimum(tmp_path):
     from halfcar_sym.analysis.optimise import optimise
 
     out = tmp_path / "run"
-    res = run_cli("sweep", "--samples", "8", "--chunk", "4", "--vary", "ke=+-5%", "--vary", "ce=+-5%",
-                  "--workers", "1", "--out", str(out), "--format", "csv", "--json")
+    argv = ["sweep", "--samples", "8", "--chunk", "4", "--vary", "ke=+-5%", "--vary", "ce=+-5%", "--workers", "1",
+            "--out", str(out), "--format", "csv", "--json"]
+    code = (  # the command's own process must not import SymPy either (the workers are checked above)
+        "import sys\n"
+        "from halfcar_sym.cli import main\n"
+        f"rc = main({argv!r})\n"
+        "bad = sorted(m for m in sys.modules if m == 'sympy' or m.startswith('sympy.'))\n"
+        "print('SYMPY' if bad else 'CLEAN', file=sys.stderr)\n"
+        "sys.exit(rc)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
+    assert res.stderr.strip().splitlines()[-1] == "CLEAN"
     summary = json.loads(res.stdout)
     best = optimise(MODEL, P0)
     assert (summary["gain"], summary["delay"]) == (best.gain, best.delay)

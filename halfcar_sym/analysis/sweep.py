@@ -401,6 +401,9 @@ def run_sweep(
             close = getattr(results, "close", None)
             if close is not None:
                 close()
+            if client is not None:  # leave an existing cluster as it was found (its workers stay warm)
+                with contextlib.suppress(Exception):
+                    client.unregister_worker_plugin(WarmKernels.name)  # type: ignore[attr-defined]
         summary, files = _finish(config, folder, paths, keep=out is not None)
     summary.update(
         {
