@@ -19,6 +19,9 @@ from halfcar_sym.params import ParameterError
 COMMANDS = (
     "models",
     "coefficients",
+    "routh",
+    "roots",
+    "scan",
     "frf",
     "optimise",
     "sweep",

@@ -199,3 +199,34 @@ def test_bad_input_raises(halfcar):
         is_stable(halfcar, p, math.nan, 0.1)
     with pytest.raises(ValueError):
         chart(halfcar, p, np.array([1.0]), np.array([0.1]), margin=-1.0)
+
+
+def test_scan_command_writes_files_and_json(tmp_path):
+    import json
+
+    from tests.cli_helpers import run_cli
+
+    out = tmp_path / "scan"
+    proc = run_cli(
+        "scan", "--gain", "-2.4e5", "2.4e5", "--delay", "0", "0.11", "--grid", "41", "23", "--out", str(out), "--json"
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    assert data["delay_independent_gain"] == pytest.approx(71636.95, rel=1e-6)
+    assert len(data["columns"]) == 41 and 0 < data["stable_fraction"] < 1
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["chart.csv", "chart.npz", "crossings.csv", "intervals.csv", "scan.png"]
+    grid = np.load(out / "chart.npz")
+    assert grid["counts"].shape == (41, 23)
+    column = data["columns"][30]
+    assert column["stable_delay_intervals"] == [
+        list(iv) for iv in stable_delay_intervals(_halfcar(), _halfcar().parameters(), column["gain"], 0.11)
+    ]
+    bad = run_cli("scan", "--gain", "1", "-1", "--delay", "0", "0.1", "--out", str(tmp_path / "bad"))
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and not (tmp_path / "bad").exists()
+
+
+def _halfcar():
+    from halfcar_sym import load_model
+
+    return load_model("halfcar")

@@ -121,3 +121,17 @@ def test_rational_entries_equal_numeric_routh_array(halfcar):
 def test_format_polynomial():
     assert format_polynomial(np.array([1.5, 0.0, -2.0])) == "1.5 - 2 g^2"
     assert format_polynomial(np.array([0.0])) == "0"
+
+
+def test_routh_command_json():
+    import json
+
+    from tests.cli_helpers import run_cli
+
+    proc = run_cli("routh", "--json")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    assert data["intervals"] == [[-150000.0, None]]
+    assert data["ends"][0]["lo"]["conditions"] == ["a6"]
+    text = run_cli("routh", "--model", "oscillator", "--param", "wn=2")
+    assert text.returncode == 0 and "stable for -4 < g < +inf" in text.stdout

@@ -1,0 +1,83 @@
+"""The stability chart as a figure: stable cells shaded, crossing curves drawn (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from halfcar_sym.analysis.chart import ChartResult
+from halfcar_sym.analysis.crossing import crossing_curves, static_boundary
+
+
+def _curve_segments(gains: np.ndarray, delays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """NaN-separated polyline through ``(gains, delays)``, broken where the phase wraps (a jump in delay)."""
+    g = np.array(gains, dtype=float)
+    t = np.array(delays, dtype=float)
+    jump = np.abs(np.diff(t)) > 0.25 * (np.nanmax(t) - np.nanmin(t) + 1e-300) if t.size > 1 else np.zeros(0, bool)
+    cut = np.nonzero(jump)[0] + 1
+    return np.insert(g, cut, np.nan), np.insert(t, cut, np.nan)
+
+
+def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float, float] | None = None):
+    """Figure of ``result``: shaded stable region, crossing curves (margin 0) or crossing points, boundaries."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure
+
+    unit = model.kernels.GAIN_UNIT
+    g, t = result.gains, result.delays
+    g_lo, g_hi, t_lo, t_hi = float(g.min()), float(g.max()), float(t.min()), float(t.max())
+    fig = Figure(figsize=(8.0, 5.6), layout="constrained")
+    ax = fig.add_subplot()
+    order_t = np.argsort(t)
+    stable = (result.counts[:, order_t] == 0).T.astype(float)
+    shade = "#a6dba0"
+    ax.pcolormesh(
+        g, t[order_t], np.where(stable > 0, 1.0, np.nan), cmap=ListedColormap([shade]), vmin=0.0, vmax=1.0,
+        shading="nearest", rasterized=True,
+    )
+    line = f"-{result.margin:g} 1/s" if result.margin else "0"
+    ax.plot([], [], color=shade, linewidth=8, label=f"stable: every root has Re s < {line}")
+    if result.margin == 0.0:
+        top = max(abs(g_lo), abs(g_hi)) * 1.02
+        w = np.geomspace(1e-3, 1e4, 40001)
+        gain_only = crossing_curves(model, p, w, n_k=1).gain
+        w_top = float(w[gain_only <= top].max()) if np.any(gain_only <= top) else 0.0
+        n_k = min(int(np.ceil(t_hi * w_top / (2 * np.pi))) + 1, 400)
+        curves = crossing_curves(model, p, w, n_k=n_k)
+        keep = curves.gain <= top
+        labelled = False
+        for sign, branch in ((1.0, curves.delay_positive), (-1.0, curves.delay_negative)):
+            for k in range(branch.shape[0]):
+                tk = np.where(keep & (branch[k] >= t_lo) & (branch[k] <= t_hi), branch[k], np.nan)
+                if np.all(np.isnan(tk)):
+                    continue
+                xs, ys = _curve_segments(sign * curves.gain, tk)
+                ax.plot(xs, ys, color="black", linewidth=0.8, label=None if labelled else "crossing curves T_k(w)")
+                labelled = True
+        if result.delay_independent_gain is not None:
+            gd = result.delay_independent_gain
+            for x in (-gd, gd):
+                if g_lo <= x <= g_hi:
+                    ax.axvline(x, color="tab:blue", linestyle=":", linewidth=1.0)
+            ax.plot([], [], color="tab:blue", linestyle=":", label=f"|g| = {gd:.4g} {unit} (delay-independent bound)")
+    else:
+        ev_g = np.repeat(g, np.diff(result.event_start))
+        ax.plot(ev_g, result.event_delay, ".", color="black", markersize=1.5, label="crossings of Re s = -margin")
+    boundary = static_boundary(model, p)
+    if g_lo <= boundary <= g_hi:
+        ax.axvline(boundary, color="tab:red", linewidth=1.2, label=f"s = 0 root: g = {boundary:.6g} {unit}")
+    if optimum is not None and g_lo <= optimum[0] <= g_hi and t_lo <= optimum[1] <= t_hi:
+        ax.plot(*optimum, marker="*", color="tab:orange", markersize=13, markeredgecolor="black", linestyle="none",
+                label=f"paper's optimum ({optimum[0]:.6g} {unit}, {optimum[1]:g} s)")
+    ax.set_xlim(g_lo, g_hi)
+    ax.set_ylim(t_lo, t_hi)
+    ax.set_xlabel(f"gain g ({unit})")
+    ax.set_ylabel("delay tau (s)")
+    title = f"{model.name}: stability chart"
+    if result.margin:
+        title += f", margin {result.margin:g} 1/s"
+    ax.set_title(title + f" (stable fraction {result.stable_fraction:.3f})")
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    return fig

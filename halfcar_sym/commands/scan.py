@@ -1,0 +1,156 @@
+"""``halfcar scan``: the exact stability chart over a ``(g, tau)`` window.
+
+Writes into ``--out``: ``chart.csv`` (one row per cell: gain, delay,
+unstable-root count), ``chart.npz`` (the grid, the counts and every crossing
+event), ``intervals.csv`` (exact stable delay intervals per gain),
+``crossings.csv`` (crossing events per gain) and ``scan.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from halfcar_sym import paper
+from halfcar_sym.analysis.chart import ChartResult, chart
+from halfcar_sym.analysis.crossing import static_boundary
+from halfcar_sym.commands.common import (
+    CliError,
+    add_json_option,
+    add_model_options,
+    model_and_params,
+    number,
+    positive_int,
+    print_json,
+    table,
+)
+from halfcar_sym.commands.roots import accept_negative_numbers
+from halfcar_sym.io import Progress, save_figure, write_csv, write_npz
+
+DEFAULT_OUT = "scan"
+MAX_CELLS = 25_000_000
+
+
+def _check_window(args: argparse.Namespace) -> None:
+    g_lo, g_hi = args.gain
+    t_lo, t_hi = args.delay
+    if not g_lo < g_hi:
+        raise CliError(f"--gain {g_lo:g} {g_hi:g}: need LO < HI")
+    if t_lo < 0 or not t_lo < t_hi:
+        raise CliError(f"--delay {t_lo:g} {t_hi:g}: need 0 <= LO < HI (s)")
+    n_g, n_t = args.grid
+    if n_g < 2 or n_t < 2:
+        raise CliError(f"--grid {n_g} {n_t}: need at least 2 x 2 cells")
+    if n_g * n_t > MAX_CELLS:
+        raise CliError(f"--grid {n_g} {n_t}: at most {MAX_CELLS} cells")
+    if args.margin < 0:
+        raise CliError(f"--margin {args.margin:g}: must be >= 0 (1/s)")
+
+
+def write_outputs(model, p: np.ndarray, result: ChartResult, out: Path) -> list[str]:
+    """Write the CSV, NPZ and PNG files of a chart into ``out``; their paths."""
+    from halfcar_sym.analysis.plot_chart import chart_figure  # matplotlib only when drawing
+
+    gg, tt = np.meshgrid(result.gains, result.delays, indexing="ij")
+    files = [
+        write_csv(
+            out / "chart.csv", ["gain", "delay_s", "unstable_roots"], [gg.ravel(), tt.ravel(), result.counts.ravel()]
+        ),
+        write_npz(
+            out / "chart.npz",
+            gains=result.gains,
+            delays=result.delays,
+            counts=result.counts,
+            count_at_zero=result.count_at_zero,
+            event_start=result.event_start,
+            event_delay=result.event_delay,
+            event_frequency=result.event_frequency,
+            event_change=result.event_change,
+            margin=np.array(result.margin),
+        ),
+    ]
+    rows = [(g, lo, hi) for i, g in enumerate(result.gains) for lo, hi in result.stable_delay_intervals(i)]
+    cols = [np.array([r[k] for r in rows], dtype=float) for k in range(3)]
+    files.append(write_csv(out / "intervals.csv", ["gain", "stable_from_s", "stable_to_s"], cols, fmt="%.15g"))
+    ev_g = np.repeat(result.gains, np.diff(result.event_start))
+    files.append(
+        write_csv(
+            out / "crossings.csv",
+            ["gain", "delay_s", "frequency_rad_s", "count_change"],
+            [ev_g, result.event_delay, result.event_frequency, result.event_change],
+            fmt="%.15g",
+        )
+    )
+    optimum = (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY) if model.name.startswith("halfcar") else None
+    files.append(save_figure(chart_figure(model, p, result, optimum), out / "scan.png"))
+    return [str(f) for f in files]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute the chart, write the files, print a summary (or JSON)."""
+    model, p = model_and_params(args)
+    _check_window(args)
+    gains = np.linspace(*args.gain, args.grid[0])
+    delays = np.linspace(*args.delay, args.grid[1])
+    bar = Progress(gains.size, "scan", enabled=sys.stderr.isatty())
+    result = chart(model, p, gains, delays, args.margin, progress=bar.update)
+    bar.close()
+    files = write_outputs(model, p, result, Path(args.out))
+    columns = [
+        {"gain": float(g), "stable_delay_intervals": [list(iv) for iv in result.stable_delay_intervals(i)]}
+        for i, g in enumerate(gains)
+    ]
+    if args.json:
+        print_json(
+            {
+                "model": model.name,
+                "margin": result.margin,
+                "delay_independent_gain": result.delay_independent_gain,
+                "delay_independent_frequency": result.delay_independent_frequency,
+                "static_boundary_gain": static_boundary(model, p),
+                "stable_fraction": result.stable_fraction,
+                "files": files,
+                "columns": columns,
+            }
+        )
+        return 0
+    unit = model.kernels.GAIN_UNIT
+    print(f"model {model.name}: {gains.size} x {delays.size} chart, g in [{gains[0]:g}, {gains[-1]:g}] {unit}, "
+          f"tau in [{delays[0]:g}, {delays[-1]:g}] s, margin {result.margin:g} 1/s")
+    print(f"stable fraction of the cells: {result.stable_fraction:.4f}")
+    if result.delay_independent_gain is not None:
+        print(f"no crossing for |g| < {result.delay_independent_gain:.8g} {unit} "
+              f"(reached at w = {result.delay_independent_frequency:.6g} rad/s): delay-independent below it")
+    print(f"s = 0 is a root for every delay at g = {static_boundary(model, p):.8g} {unit}")
+    step = max(1, gains.size // 12)
+    rows = []
+    for i in range(0, gains.size, step):
+        ivs = result.stable_delay_intervals(i)
+        text = ", ".join(f"[{lo:.6g}, {hi:.6g})" for lo, hi in ivs) if ivs else "none"
+        rows.append([f"{gains[i]:.6g}", text])
+    print(table(rows, [f"gain ({unit})", "stable delay intervals (s)"]))
+    print("wrote " + ", ".join(files))
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``scan`` to the subcommands."""
+    parser = sub.add_parser("scan", help="exact stability chart (unstable-root count) over a (g, tau) window")
+    parser.add_argument("--gain", type=number, nargs=2, required=True, metavar=("LO", "HI"), help="gain window")
+    parser.add_argument("--delay", type=number, nargs=2, required=True, metavar=("LO", "HI"), help="delay window (s)")
+    parser.add_argument(
+        "--grid", type=positive_int, nargs=2, default=[400, 400], metavar=("NG", "NT"),
+        help="grid points in gain and delay, ends included (default 400 400)",
+    )
+    parser.add_argument(
+        "--margin", type=number, default=0.0, metavar="A",
+        help="stability margin alpha in 1/s: count roots with Re s >= -alpha (default 0)",
+    )
+    parser.add_argument("--out", default=DEFAULT_OUT, metavar="DIR", help="output folder (default %(default)s)")
+    add_model_options(parser)
+    add_json_option(parser)
+    accept_negative_numbers(parser)
+    parser.set_defaults(run=run)
