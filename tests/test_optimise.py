@@ -112,7 +112,7 @@ def test_a_margin_nothing_meets_raises():
     p = model.parameters()
     passive = rightmost_roots(model, p, 0.0, 0.0).spectral_abscissa
     settings = SearchSettings(gain_bounds=(-1000.0, 1000.0), delay_bounds=(0.0, 0.01), margin=-passive + 1.0,
-                              maxiter=5, popsize=5)
+                              maxiter=5, population=16, scan_gains=5)
     with pytest.raises(NoFeasiblePoint):
         optimise(model, p, ObjectiveSpec(norm="at"), settings)
 

@@ -8,8 +8,11 @@ constraint is never a penalty:
    analysis.  SciPy's rule for constraints is feasibility first: a feasible
    point always beats an infeasible one, and the objective of an infeasible
    point is never evaluated, so no value of ``J`` can buy back instability.
-   The passive point ``(0, delay_lo)`` is a member of the first population
-   when ``0`` lies in the gain bounds, so the answer is never worse than it.
+   The first population: the passive point ``(0, delay_lo)`` when ``0`` lies
+   in the gain bounds (so the answer is never worse than passive), the best
+   points of an exact-interval scan (``scan_delays`` delays inside each stable
+   delay interval of ``scan_gains`` gains, so every basin the scan sees is
+   represented), and scrambled Sobol points for the rest.
 2. Local polish on the exact feasible set: around the global answer's gain,
    a golden-section search over ``g`` of the profile
    ``min over tau in the stable delay intervals of J(g, tau)``; the intervals
@@ -58,12 +61,15 @@ class SearchSettings:
     delay_bounds: tuple[float, float] = DEFAULT_DELAY_BOUNDS  # s
     margin: float = DEFAULT_MARGIN  # 1/s
     seed: int = DEFAULT_SEED
-    popsize: int = 12  # population = popsize * 2
+    population: int = 32  # members of the differential evolution
+    scan_gains: int = 48  # gains of the exact-interval scan that seeds the population
+    scan_delays: int = 5  # delays sampled in each stable interval of a scanned gain
+    seeds_from_scan: int = 8  # best scan points put in the first population
     maxiter: int = 40  # generations
     tol: float = 1e-3  # DE's relative spread of the population's objective values
     polish: bool = True
     polish_window: float = 0.02  # half-width of the polish's gain window, fraction of the gain range
-    polish_xtol: float = 1e-7  # golden-section tolerance, fraction of the gain range
+    polish_xtol: float = 1e-9  # golden-section tolerance, fraction of the gain range
     inward: float = 1e-9  # s, stable-interval ends moved inward by this
 
     def __post_init__(self) -> None:
@@ -75,6 +81,8 @@ class SearchSettings:
             raise ParameterError(f"margin {self.margin:g} 1/s: need a finite value >= 0")
         if int(self.seed) < 0:
             raise ParameterError(f"seed {self.seed}: need an integer >= 0")
+        if self.population < 5 or self.seeds_from_scan + 1 > self.population:
+            raise ParameterError(f"population {self.population}: need >= 5 and more than the scan's seeds")
         object.__setattr__(self, "gain_bounds", (glo, ghi))
         object.__setattr__(self, "delay_bounds", (tlo, thi))
 
@@ -161,6 +169,38 @@ def stable_pieces(
     return pieces
 
 
+def interval_scan(
+    model: Model, p: np.ndarray, J: Objective, settings: SearchSettings
+) -> list[tuple[float, float, float]]:
+    """``(J, g, tau)`` at ``scan_delays`` delays inside each exact stable interval of ``scan_gains`` gains, best first.
+
+    Every point is feasible by the crossing analysis (interval ends moved inward).
+    """
+    out = []
+    for g in np.linspace(*settings.gain_bounds, settings.scan_gains):
+        for a, b in stable_pieces(model, p, float(g), settings.delay_bounds, settings.margin, settings.inward):
+            for tau in np.linspace(a, b, settings.scan_delays if b > a else 1):
+                out.append((J(float(g), float(tau)), float(g), float(tau)))
+    out.sort()
+    return out
+
+
+def initial_population(
+    settings: SearchSettings, first: list[tuple[float, float]], rng: np.random.Generator
+) -> np.ndarray:
+    """Scrambled Sobol points over the bounds, the first rows replaced by ``first`` (``(g, tau)`` pairs)."""
+    from scipy.stats import qmc
+
+    lo = np.array([settings.gain_bounds[0], settings.delay_bounds[0]])
+    hi = np.array([settings.gain_bounds[1], settings.delay_bounds[1]])
+    n = settings.population
+    pts = qmc.Sobol(d=2, scramble=True, seed=rng).random_base2(max(1, math.ceil(math.log2(n))))[:n]
+    pop = lo + pts * (hi - lo)
+    for i, x in enumerate(first[: settings.population]):
+        pop[i] = np.clip(x, lo, hi)
+    return pop
+
+
 def _golden_min(
     f: Callable[[float], float], lo: float, hi: float, xtol: float, start: float
 ) -> tuple[float, float]:
@@ -235,18 +275,19 @@ def optimise(
         checks["unstable_count"] += 1
         return float(chart.unstable_count(model, p, float(x[0]), float(x[1]), margin=A))
 
-    x0 = np.array([0.0, tlo]) if glo <= 0.0 <= ghi else None
+    x0 = (0.0, tlo) if glo <= 0.0 <= ghi else None
+    scan = interval_scan(model, p, J, settings)
+    first = ([x0] if x0 is not None else []) + [(g, t) for _, g, t in scan[: settings.seeds_from_scan]]
+    rng = np.random.default_rng(int(settings.seed))
     de = differential_evolution(
         lambda x: J(float(x[0]), float(x[1])),
         bounds=[(glo, ghi), (tlo, thi)],
         constraints=NonlinearConstraint(count, -np.inf, 0.0),
-        rng=int(settings.seed),
-        popsize=settings.popsize,
+        rng=rng,
         maxiter=settings.maxiter,
         tol=settings.tol,
-        init="sobol",
+        init=initial_population(settings, first, rng),
         polish=False,
-        x0=x0,
     )
     de_evaluations = J.evaluations
     candidates: list[tuple[float, float, float, str]] = []  # (J, g, tau, stage)
@@ -310,6 +351,8 @@ def optimise(
             "global_point": [candidates[0][1], candidates[0][2]] if candidates else None,
             "polish_objective": polish_objective,
             "generations": int(de.nit),
+            "scan_points": len(scan),
+            "scan_best": [scan[0][1], scan[0][2], scan[0][0]] if scan else None,
             "objective_evaluations": J.evaluations,
             "global_objective_evaluations": de_evaluations,
             "unstable_count_calls": checks["unstable_count"],
