@@ -107,6 +107,20 @@ def test_same_seed_same_answer():
     assert (a.gain, a.delay, a.objective) == (b.gain, b.delay, b.objective)
 
 
+def test_different_seeds_reach_the_same_optimum():
+    # A case where a plain differential evolution (no scan in the first population) ended in the basin at
+    # g = +99159 N/m, J = 3.9e-7 for 2 of 6 seeds, while the optimum near g = -ke has J = 1.97e-7.
+    model = load_model("halfcar")
+    p = model.parameters()
+    spec = ObjectiveSpec(norm="at")
+    values = []
+    for seed in range(6):
+        settings = SearchSettings(gain_bounds=(-290248.0, 299712.0), delay_bounds=(0.0, 0.264), margin=0.0, seed=seed)
+        values.append(optimise(model, p, spec, settings).objective)
+    assert max(values) <= min(values) * (1 + 1e-5)
+    assert max(values) < 2.0e-7
+
+
 def test_a_margin_nothing_meets_raises():
     model = load_model("halfcar")
     p = model.parameters()
