@@ -17,6 +17,13 @@ def _curve_segments(gains: np.ndarray, delays: np.ndarray) -> tuple[np.ndarray, 
     return np.insert(g, cut, np.nan), np.insert(t, cut, np.nan)
 
 
+def _uniform(x: np.ndarray) -> bool:
+    if x.size < 3:
+        return x.size == 2 and x[1] > x[0]
+    d = np.diff(x)
+    return bool(np.all(d > 0) and np.ptp(d) <= 1e-9 * abs(d.mean()))
+
+
 def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float, float] | None = None):
     """Figure of ``result``: shaded stable region, crossing curves (margin 0) or crossing points, boundaries."""
     import matplotlib
@@ -33,10 +40,16 @@ def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float
     order_t = np.argsort(t)
     stable = (result.counts[:, order_t] == 0).T.astype(float)
     shade = "#a6dba0"
-    ax.pcolormesh(
-        g, t[order_t], np.where(stable > 0, 1.0, np.nan), cmap=ListedColormap([shade]), vmin=0.0, vmax=1.0,
-        shading="nearest", rasterized=True,
-    )
+    mask = np.where(stable > 0, 1.0, np.nan)
+    cmap = ListedColormap([shade])
+    ts = t[order_t]
+    if _uniform(g) and _uniform(ts):
+        dg = (g_hi - g_lo) / (g.size - 1)
+        dt = (t_hi - t_lo) / (ts.size - 1)
+        extent = (g_lo - dg / 2, g_hi + dg / 2, t_lo - dt / 2, t_hi + dt / 2)
+        ax.imshow(mask, origin="lower", extent=extent, aspect="auto", cmap=cmap, vmin=0, vmax=1, interpolation="none")
+    else:
+        ax.pcolormesh(g, ts, mask, cmap=cmap, vmin=0.0, vmax=1.0, shading="nearest", rasterized=True)
     line = f"-{result.margin:g} 1/s" if result.margin else "0"
     ax.plot([], [], color=shade, linewidth=8, label=f"stable: every root has Re s < {line}")
     if result.margin == 0.0:

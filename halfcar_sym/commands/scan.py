@@ -28,7 +28,7 @@ from halfcar_sym.commands.common import (
     table,
 )
 from halfcar_sym.commands.roots import accept_negative_numbers
-from halfcar_sym.io import Progress, save_figure, write_csv, write_npz
+from halfcar_sym.io import Progress, save_figure, write_csv, write_npz, write_text
 
 DEFAULT_OUT = "scan"
 MAX_CELLS = 25_000_000
@@ -50,15 +50,22 @@ def _check_window(args: argparse.Namespace) -> None:
         raise CliError(f"--margin {args.margin:g}: must be >= 0 (1/s)")
 
 
+def chart_csv(result: ChartResult) -> str:
+    """``gain,delay_s,unstable_roots`` rows, one per cell (gain-major), as CSV text."""
+    ds = [f"{t:.10g}," for t in result.delays]
+    blocks = ["gain,delay_s,unstable_roots"]
+    for g, row in zip(result.gains, result.counts.tolist()):
+        gs = f"{g:.10g},"
+        blocks.append("\n".join([gs + d + str(c) for d, c in zip(ds, row)]))
+    return "\n".join(blocks) + "\n"
+
+
 def write_outputs(model, p: np.ndarray, result: ChartResult, out: Path) -> list[str]:
     """Write the CSV, NPZ and PNG files of a chart into ``out``; their paths."""
     from halfcar_sym.analysis.plot_chart import chart_figure  # matplotlib only when drawing
 
-    gg, tt = np.meshgrid(result.gains, result.delays, indexing="ij")
     files = [
-        write_csv(
-            out / "chart.csv", ["gain", "delay_s", "unstable_roots"], [gg.ravel(), tt.ravel(), result.counts.ravel()]
-        ),
+        write_text(out / "chart.csv", chart_csv(result)),
         write_npz(
             out / "chart.npz",
             gains=result.gains,
