@@ -166,6 +166,21 @@ def test_history_function_matches_reference(oscillator):
     assert np.max(np.abs(sol.y - ref_y)) < 1e-8 * np.abs(ref_y).max()
 
 
+def test_delay_of_one_step(oscillator):
+    """tau below the step: h = tau, each stage's delayed value is the previous step's; samples off the grid."""
+    p = oscillator.parameters(zeta=0.1, wn=2.0)
+    A0, A1, B = oscillator.kernels.first_order(1.5, p)
+    Cy, Cd = output_weights(oscillator, p)
+    tau, t_end = 0.0043, 3.0
+    ref = method_of_steps(A0, A1, B, tau, t_end, 2.0, 1.3, Cy, Cd)
+    out_t = np.linspace(0, t_end, 31)
+    sol = integrate(A0, A1, B, tau, t_end, 2.0, 1.3, Cy, Cd, out_t, max_step=0.01)
+    assert sol.steps_per_delay == 1 and sol.step == tau
+    np.testing.assert_allclose(sol.rms, np.sqrt(ref.mean_square), rtol=1e-9)
+    ref_y = np.array([ref.state(t) for t in out_t])
+    assert np.max(np.abs(sol.y - ref_y)) < 1e-9 * np.abs(ref_y).max()
+
+
 def test_rms_does_not_depend_on_sampling(halfcar):
     """The RMS is the integrator's own quadrature: identical with 1 kHz, 37 Hz or no samples."""
     A0, A1, B, Cy, Cd = system(halfcar, -100000.0)

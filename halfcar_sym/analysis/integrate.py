@@ -76,31 +76,33 @@ def _apply(MT, v, w):
 
 
 @njit(cache=True)
-def rk4_dde(MT, MT_last, Gy, Gd, gb, dcols, force, omega, h, m, n_steps, h_last, y0, f0, hist_stage, hist_y, hist_f,
-            out_t, bound, out_z, out_y, sq):
+def rk4_dde(MT, MT_last, A0, A1c, B, Gy, Gd, gb, dcols, force, omega, h, m, n_steps, h_last, y0, hist_stage, hist_y,
+            hist_f, out_t, bound, out_z, out_y, sq):
     """Integrate y' = A0 y + A1 y(t - m h) + B force cos(omega t) by RK4 with step h (see the module doc).
 
-    One RK4 step is the affine map ``w = M v`` of ``step_matrix`` (``MT`` = its transpose;
-    ``MT_last`` that of the final step of length ``h_last``, 0 for none).  ``dcols``: the
-    state components the delayed term reads (none for ``m = 0``).  ``y0``, ``f0``: state and
-    slope ``y'(0+)`` at t = 0.  History of the delayed components, ``j = -m .. 0``:
-    ``hist_stage[j + m, i]`` = phi(t_j + c_i h) (j < 0), ``hist_y[j + m]`` = phi(t_j),
-    ``hist_f[j + m]`` = phi'(t_j) (left derivative at 0).  Samples at the sorted times
-    ``out_t`` go to ``out_y`` (states, cubic Hermite) and ``out_z`` (outputs
-    ``Gy y + Gd y_delayed + gb u``, i.e. ``Cy y + Cd y'`` with ``y'`` from the right-hand
-    side); ``sq[k]`` receives ``int z_k^2 dt``.  Returns ``(samples written, time reached,
-    stopped)``; ``stopped`` when the state left ``|y_r| <= bound`` or stopped being finite,
-    at the time reached (no sample is written from that step).
+    One RK4 step is the linear map ``w = M v`` of ``step_matrix`` (``MT`` = its transpose;
+    ``MT_last`` that of the final step of length ``h_last``, 0 for none).  ``A1c``: the
+    columns ``dcols`` of A1, the state components the delayed term reads (none for
+    ``m = 0``, where the caller folds A1 into A0).  ``y0``: the state at t = 0.  History of
+    the delayed components, ``j = -m .. 0``: ``hist_stage[j + m, i]`` = phi(t_j + c_i h)
+    (j < 0), ``hist_y[j + m]`` = phi(t_j), ``hist_f[j + m]`` = phi'(t_j) (left derivative
+    at 0).  Samples at the sorted times ``out_t`` go to ``out_y`` (states, cubic Hermite)
+    and ``out_z`` (outputs ``Gy y + Gd y_delayed + gb u``, i.e. ``Cy y + Cd y'`` with
+    ``y'`` from the right-hand side); ``sq[k]`` receives ``int z_k^2 dt``.  Returns
+    ``(samples written, time reached, stopped)``; ``stopped`` when the state left
+    ``|y_r| <= bound`` or stopped being finite, at the time reached (no sample is
+    written from that step).
     """
     n = y0.shape[0]
     nd = dcols.shape[0]
     nz = sq.shape[0]
     n_out = out_t.shape[0]
+    # Offsets in v = [y, D1, D2, D3, D4, D1', u0, u_mid, u_end] and w = [y1, f1[dcols], Y2c, Y3c, Y4c, z1..z4].
+    i_d = n
+    i_u = n + 5 * nd
     o_f = n
-    o_s = 2 * n
-    o_z = 2 * n + 3 * nd
-    i_d = 2 * n
-    i_u = 2 * n + 4 * nd
+    o_s = n + nd
+    o_z = n + 4 * nd
     stage_ring = np.zeros((max(m, 1), 4, nd))
     for j in range(m):
         for i in range(4):
@@ -110,56 +112,62 @@ def rk4_dde(MT, MT_last, Gy, Gd, gb, dcols, force, omega, h, m, n_steps, h_last,
     grid_f = np.zeros((m + 2, nd))
     v = np.zeros(MT.shape[0])
     w = np.zeros(MT.shape[1])
-    di = np.zeros(nd)
+    fa = np.zeros(n)
+    fb = np.zeros(n)
     yi = np.zeros(n)
+    di = np.zeros(nd)
     for k in range(nz):
         sq[k] = 0.0
     for r in range(n):
         v[r] = y0[r]
-        v[n + r] = f0[r]
+    # f_0[dcols] = y'(0+) of the delayed components, with the delayed state phi(-tau).
     for r in range(nd):
-        grid_y[0, r] = v[dcols[r]]
-        grid_f[0, r] = v[n + dcols[r]]
+        c = dcols[r]
+        acc = B[c] * force
+        for q in range(n):
+            acc += A0[c, q] * y0[q]
+        for q in range(nd):
+            acc += A1c[c, q] * hist_stage[0, 0, q]
+        grid_y[0, r] = y0[c]
+        grid_f[0, r] = acc
     k_out = 0
     total = n_steps + (1 if h_last > 0.0 else 0)
+    u0 = force
     for step in range(total):
         last = step == n_steps
         hs = h_last if last else h
         t0 = step * h
         t1 = t0 + hs if last else (step + 1) * h
-        v[i_u] = force * math.cos(omega * (t0 + 0.5 * hs))
-        v[i_u + 1] = force * math.cos(omega * t1)
+        u1 = force * math.cos(omega * t1)
+        v[i_u] = u0
+        v[i_u + 1] = force * math.cos(omega * (t0 + 0.5 * hs))
+        v[i_u + 2] = u1
         if m > 0 and not last:
             slot = step % m
-            nxt = (step + 1) % m  # after this step's store, it holds step + 1 - m
             for r in range(nd):
-                v[i_d + r] = stage_ring[slot, 1, r]
-                v[i_d + nd + r] = stage_ring[slot, 2, r]
-                v[i_d + 2 * nd + r] = stage_ring[slot, 3, r]
+                for i in range(4):
+                    v[i_d + i * nd + r] = stage_ring[slot, i, r]
                 stage_ring[slot, 0, r] = v[dcols[r]]
-            if m == 1:
-                for r in range(nd):
-                    v[i_d + 3 * nd + r] = v[dcols[r]]
-            else:
-                for r in range(nd):
-                    v[i_d + 3 * nd + r] = stage_ring[nxt, 0, r]
+            nxt = (step + 1) % m  # holds step + 1 - m (for m = 1: this step, just stored)
+            for r in range(nd):
+                v[i_d + 4 * nd + r] = stage_ring[nxt, 0, r]
             _apply(MT, v, w)
             for r in range(nd):
                 stage_ring[slot, 1, r] = w[o_s + r]
                 stage_ring[slot, 2, r] = w[o_s + nd + r]
                 stage_ring[slot, 3, r] = w[o_s + 2 * nd + r]
         elif m > 0:
-            _past_dense(step - m, 0.5 * hs / h, h, m, grid_y, grid_f, hist_y, hist_f, di)
+            for i, theta in enumerate((0.0, 0.5 * hs / h, 0.5 * hs / h, hs / h)):
+                _past_dense(step - m, theta, h, m, grid_y, grid_f, hist_y, hist_f, di)
+                for r in range(nd):
+                    v[i_d + i * nd + r] = di[r]
             for r in range(nd):
-                v[i_d + r] = di[r]
-                v[i_d + nd + r] = di[r]
-            _past_dense(step - m, hs / h, h, m, grid_y, grid_f, hist_y, hist_f, di)
-            for r in range(nd):
-                v[i_d + 2 * nd + r] = di[r]
-                v[i_d + 3 * nd + r] = di[r]
+                v[i_d + 4 * nd + r] = v[i_d + 3 * nd + r]
+            _apply(MT_last, v, w)
+        elif last:
             _apply(MT_last, v, w)
         else:
-            _apply(MT_last if last else MT, v, w)
+            _apply(MT, v, w)
         # Quadrature of z^2 alongside, with the RK4 weights.
         for k in range(nz):
             z1 = w[o_z + k]
@@ -174,29 +182,42 @@ def rk4_dde(MT, MT_last, Gy, Gd, gb, dcols, force, omega, h, m, n_steps, h_last,
             g = (step + 1) % (m + 2)
             for r in range(nd):
                 grid_y[g, r] = w[dcols[r]]
-                grid_f[g, r] = w[o_f + dcols[r]]
-        # Samples in [t0, t1] (all remaining ones on the final step).
+                grid_f[g, r] = w[o_f + r]
+        # Samples in [t0, t1] (all remaining ones on the final step), from f_n and f_{n+1} by the right-hand side.
+        if k_out < n_out and (out_t[k_out] <= t1 or step == total - 1):
+            for r in range(n):
+                a = B[r] * u0
+                b = B[r] * u1
+                for q in range(n):
+                    a += A0[r, q] * v[q]
+                    b += A0[r, q] * w[q]
+                for q in range(nd):
+                    a += A1c[r, q] * v[i_d + q]
+                    b += A1c[r, q] * v[i_d + 4 * nd + q]
+                fa[r] = a
+                fb[r] = b
         while k_out < n_out and (out_t[k_out] <= t1 or step == total - 1):
             t = out_t[k_out]
             theta = min(max((t - t0) / hs, 0.0), 1.0)
             a, b, c, d = _hermite_coeffs(hs, theta)
             for r in range(n):
-                yi[r] = a * v[r] + b * v[n + r] + c * w[r] + d * w[o_f + r]
+                yi[r] = a * v[r] + b * fa[r] + c * w[r] + d * fb[r]
             if m > 0:
                 _past_dense(step - m, theta * hs / h, h, m, grid_y, grid_f, hist_y, hist_f, di)
             u = force * math.cos(omega * t)
             for k in range(nz):
                 acc = gb[k] * u
-                for c in range(n):
-                    acc += Gy[k, c] * yi[c]
-                for c in range(nd):
-                    acc += Gd[k, c] * di[c]
+                for q in range(n):
+                    acc += Gy[k, q] * yi[q]
+                for q in range(nd):
+                    acc += Gd[k, q] * di[q]
                 out_z[k_out, k] = acc
             for r in range(n):
                 out_y[k_out, r] = yi[r]
             k_out += 1
-        for r in range(2 * n):
+        for r in range(n):
             v[r] = w[r]
+        u0 = u1
     return k_out, n_steps * h + h_last, False
 
 
@@ -204,29 +225,31 @@ def step_matrix(A0: np.ndarray, A1c: np.ndarray, B: np.ndarray, Cy: np.ndarray, 
                 h: float) -> np.ndarray:
     """The RK4 step of length h as a matrix ``M``: ``w = M v``.
 
-    ``v = [y_n, f_n, D2, D3, D4, D1', u_mid, u_end]``: state and slope at ``t_n``, the delayed
-    components used by stages 2-4, the delayed components for ``f_{n+1}``, and the
-    excitation at ``t_n + h/2`` and ``t_n + h``.  ``w = [y_{n+1}, f_{n+1}, Y2[dcols],
-    Y3[dcols], Y4[dcols], z_1, z_2, z_3, z_4]``: new state and slope, the stage values kept
-    for the delayed term, and the outputs ``z_i = Cy Y_i + Cd K_i`` at the four stages.
-    Built by running the stage formulas on the identity (the step is linear in ``v``).
+    ``v = [y_n, D1, D2, D3, D4, D1', u_0, u_mid, u_end]``: the state at ``t_n``, the delayed
+    components ``dcols`` used by stages 1-4, those used by ``f_{n+1}``, and the excitation
+    at ``t_n``, ``t_n + h/2``, ``t_n + h``.  ``w = [y_{n+1}, f_{n+1}[dcols], Y2[dcols],
+    Y3[dcols], Y4[dcols], z_1, z_2, z_3, z_4]``: the new state, its slope on the delayed
+    components, the stage values kept for the delayed term, and the outputs
+    ``z_i = Cy Y_i + Cd K_i`` at the four stages.  Built by running the stage formulas on the
+    identity (the step is linear in ``v``).
     """
     n, nd = A0.shape[0], dcols.shape[0]
-    q = 2 * n + 4 * nd + 2
+    q = n + 5 * nd + 3
     eye = np.eye(q)
-    Ey, Ef = eye[:n], eye[n:2 * n]
-    ED = [eye[2 * n + k * nd:2 * n + (k + 1) * nd] for k in range(4)]
-    u_mid, u_end = np.outer(B, eye[q - 2]), np.outer(B, eye[q - 1])
-    Y2 = Ey + 0.5 * h * Ef
-    K2 = A0 @ Y2 + A1c @ ED[0] + u_mid
+    Ey = eye[:n]
+    ED = [eye[n + k * nd:n + (k + 1) * nd] for k in range(5)]
+    U0, Um, Ue = (np.outer(B, eye[q - 3 + k]) for k in range(3))
+    K1 = A0 @ Ey + A1c @ ED[0] + U0
+    Y2 = Ey + 0.5 * h * K1
+    K2 = A0 @ Y2 + A1c @ ED[1] + Um
     Y3 = Ey + 0.5 * h * K2
-    K3 = A0 @ Y3 + A1c @ ED[1] + u_mid
+    K3 = A0 @ Y3 + A1c @ ED[2] + Um
     Y4 = Ey + h * K3
-    K4 = A0 @ Y4 + A1c @ ED[2] + u_end
-    y1 = Ey + h / 6.0 * (Ef + 2.0 * K2 + 2.0 * K3 + K4)
-    f1 = A0 @ y1 + A1c @ ED[3] + u_end
-    z = [Cy @ Y + Cd @ K for Y, K in ((Ey, Ef), (Y2, K2), (Y3, K3), (Y4, K4))]
-    return np.vstack([y1, f1, Y2[dcols], Y3[dcols], Y4[dcols], *z])
+    K4 = A0 @ Y4 + A1c @ ED[3] + Ue
+    y1 = Ey + h / 6.0 * (K1 + 2.0 * K2 + 2.0 * K3 + K4)
+    f1 = A0 @ y1 + A1c @ ED[4] + Ue
+    z = [Cy @ Y + Cd @ K for Y, K in ((Ey, K1), (Y2, K2), (Y3, K3), (Y4, K4))]
+    return np.vstack([y1, f1[dcols], Y2[dcols], Y3[dcols], Y4[dcols], *z])
 
 
 @dataclass(frozen=True)
@@ -357,15 +380,14 @@ def integrate(A0: np.ndarray, A1: np.ndarray, B: np.ndarray, tau: float, t_end: 
     A1c = np.ascontiguousarray(A1[:, dcols])
     MT = np.ascontiguousarray(step_matrix(A0, A1c, B, Cy, Cd, dcols, h).T)
     MT_last = np.ascontiguousarray(step_matrix(A0, A1c, B, Cy, Cd, dcols, h_last).T) if h_last > 0 else MT
-    f0 = A0 @ y0 + A1c @ hist_stage[0, 0, dcols] + B * force
     out_z = np.zeros((out_t.size, Cy.shape[0]))
     out_y = np.zeros((out_t.size, n))
     sq = np.zeros(Cy.shape[0])
     bound = float(bound) if math.isfinite(bound) else np.finfo(np.float64).max
     count, t_reached, stopped = rk4_dde(
-        MT, MT_last, Cy + Cd @ A0, np.ascontiguousarray(Cd @ A1c), Cd @ B, dcols, float(force), float(omega), h, m,
-        n_steps, h_last, y0, f0, np.ascontiguousarray(hist_stage[:, :, dcols]), np.ascontiguousarray(hist_y[:, dcols]),
-        np.ascontiguousarray(hist_f[:, dcols]), out_t, bound, out_z, out_y, sq)
+        MT, MT_last, A0, A1c, B, Cy + Cd @ A0, np.ascontiguousarray(Cd @ A1c), Cd @ B, dcols, float(force),
+        float(omega), h, m, n_steps, h_last, y0, np.ascontiguousarray(hist_stage[:, :, dcols]),
+        np.ascontiguousarray(hist_y[:, dcols]), np.ascontiguousarray(hist_f[:, dcols]), out_t, bound, out_z, out_y, sq)
     mean_square = sq / t_reached if t_reached > 0 else np.full_like(sq, np.nan)
     return DdeSolution(out_t[:count].copy(), out_z[:count], out_y[:count], mean_square, float(t_reached),
                        bool(stopped), h, m)
