@@ -17,6 +17,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import signal
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -53,6 +55,18 @@ class WarmKernels(WorkerPlugin):
         warm_up(self.model, self.analysis, self.gain, self.delay, self.delay_max)
 
 
+def dask_setup(worker: Any = None) -> None:
+    """Preload of every LocalCluster worker: ignore Ctrl-C.
+
+    Ctrl-C in a terminal reaches the whole process group; the command that
+    started the cluster handles it and shuts the workers down, so they need
+    not (and would only print tracebacks).  Preloads run in the worker
+    process's main thread, where a signal handler can be set.
+    """
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 @contextlib.contextmanager
 def connect(workers: int | None = None, scheduler: str | None = None, timeout: float = 5.0) -> Iterator[Client]:
     """A client of an existing scheduler (``scheduler``) or of a LocalCluster with ``workers`` processes.
@@ -82,6 +96,7 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout: f
         dashboard_address=None,
         silence_logs=logging.ERROR,
         env=dict(WORKER_ENV),
+        preload=[__name__],
     )
     try:
         client = Client(cluster, set_as_default=False)
