@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from typing import Any, NoReturn
 
@@ -23,7 +24,15 @@ class CliError(Exception):
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """``argparse`` parser whose errors are a single line (and exit 2)."""
+    """``argparse`` parser whose errors are a single line (exit 2) and that takes ``-1.55e5`` as a value.
+
+    Before Python 3.13 argparse reads a value such as ``-1.55e5`` as an
+    option; the pattern set here is the one argparse itself uses from 3.13.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 
 from halfcar_sym.analysis.roots import rightmost_roots
 from halfcar_sym.commands.common import (
@@ -23,11 +22,6 @@ from halfcar_sym.commands.common import (
     print_json,
     table,
 )
-
-
-def accept_negative_numbers(parser: argparse.ArgumentParser) -> None:
-    """Let option values such as ``-1.55e5`` through (argparse before Python 3.13 takes them for options)."""
-    parser._negative_number_matcher = re.compile(r"^-\.?\d")  # the pattern argparse itself uses from 3.13
 
 
 def run(args: argparse.Namespace) -> int:
@@ -77,5 +71,4 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--count", type=positive_int, default=8, metavar="K", help="how many roots (default 8)")
     add_model_options(parser)
     add_json_option(parser)
-    accept_negative_numbers(parser)
     parser.set_defaults(run=run)

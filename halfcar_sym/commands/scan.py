@@ -27,7 +27,6 @@ from halfcar_sym.commands.common import (
     print_json,
     table,
 )
-from halfcar_sym.commands.roots import accept_negative_numbers
 from halfcar_sym.io import Progress, save_figure, write_csv, write_npz, write_text
 
 DEFAULT_OUT = "scan"
@@ -159,5 +158,4 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", default=DEFAULT_OUT, metavar="DIR", help="output folder (default %(default)s)")
     add_model_options(parser)
     add_json_option(parser)
-    accept_negative_numbers(parser)
     parser.set_defaults(run=run)
