@@ -26,6 +26,7 @@ COMMANDS = (
     "optimise",
     "sweep",
     "simulate",
+    "reproduce",
 )
 
 

@@ -1,0 +1,56 @@
+"""Figures of the report that set several scenarios side by side (matplotlib, Agg)."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from halfcar_sym.analysis.simulate import TimeHistory  # noqa: E402
+
+#: Indicator order and axis labels of the paper's Figs. 4-8.
+HISTORY_PANELS = (
+    ("body_acceleration", "Fig. 4 body centroid acceleration"),
+    ("pitch_acceleration", "Fig. 5 body pitch acceleration"),
+    ("body_displacement", "Fig. 6 body centroid displacement"),
+    ("pitch_angle", "Fig. 7 body pitch angle"),
+    ("engine_displacement", "Fig. 8 engine displacement"),
+)
+
+
+def objective_figure(frequency_hz: np.ndarray, curves: list[tuple[str, np.ndarray, str]], title: str) -> Figure:
+    """The objective ``J`` in dB (20 log10 of m/N) against frequency in Hz; ``curves`` = (label, J, style)."""
+    fig = Figure(figsize=(7.5, 4.2), layout="constrained")
+    ax = fig.subplots()
+    for label, values, style in curves:
+        with np.errstate(divide="ignore"):
+            ax.plot(frequency_hz, 20.0 * np.log10(values), style, lw=1.0, label=label)
+    ax.axvline(2.0, color="0.6", lw=0.6, ls=":")
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("J = 0.3 |H_Xc| + 0.7 |H_theta|  (dB re 1 m/N)")
+    ax.set_xlim(float(frequency_hz[0]), float(frequency_hz[-1]))
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def histories_figure(runs: list[tuple[str, TimeHistory, str]], title: str) -> Figure:
+    """Five panels (the paper's Figs. 4-8) with every run of ``runs`` = (label, history, style) overlaid."""
+    fig = Figure(figsize=(8.0, 11.0), layout="constrained")
+    axes = fig.subplots(len(HISTORY_PANELS), 1, sharex=True)
+    for ax, (name, label) in zip(axes, HISTORY_PANELS):
+        for run_label, run, style in runs:
+            j = run.output_names.index(name)
+            ax.plot(run.t, run.outputs[:, j], style, lw=0.7, label=run_label)
+        unit = runs[0][1].output_units[runs[0][1].output_names.index(name)]
+        ax.set_ylabel(unit)
+        ax.set_title(label, fontsize=9)
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    axes[0].legend(fontsize=7, loc="upper right")
+    fig.suptitle(title, fontsize=10)
+    return fig

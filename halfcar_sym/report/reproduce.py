@@ -1,0 +1,100 @@
+"""``halfcar reproduce``: every claim of the paper computed afresh, written as a Markdown report.
+
+The report (``README.md``, ``summary.json`` and PNG figures) is built in a
+temporary folder and renamed into place, so an interrupted run leaves no
+partial report.  Its text depends only on the inputs: two runs give the same
+bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from halfcar_sym import paper
+from halfcar_sym.io import staged_directory, write_text
+from halfcar_sym.kernels import load_model
+from halfcar_sym.report.claims import Claim
+from halfcar_sym.report.markdown import table
+from halfcar_sym.report.sections import (
+    Context,
+    characteristic_section,
+    chart_section,
+    optimum_section,
+    response_section,
+    routh_section,
+    time_section,
+)
+
+MODEL_CHOICES = {"halfcar": ("halfcar",), "halfcar-paper": ("halfcar-paper",), "both": ("halfcar", "halfcar-paper")}
+
+#: Sections in report order; the optimum must come before the sections that use it.
+SECTIONS: tuple[tuple[str, Callable[[Context], str]], ...] = (
+    ("characteristic polynomial", characteristic_section),
+    ("Routh-Hurwitz", routh_section),
+    ("stability chart", chart_section),
+    ("optimum", optimum_section),
+    ("frequency response", response_section),
+    ("time histories", time_section),
+)
+
+INTRO = """# The paper, reproduced
+
+Wang, Ren, Zhang, "Research on time-delay vibration damping control of three degrees half-vehicle
+suspension system in idle condition", IJEART 3(4), 2017, recomputed by `halfcar reproduce`.
+
+Conventions: SI units; `g` in N/m with the sign that makes the feedback extra mount stiffness at
+`tau = 0` (the reading that agrees with the paper's Routh bound); delays in s. Two models:
+`halfcar` derives the equations by Lagrange (mount at `x_c - Le theta`); `halfcar-paper` uses the
+characteristic matrix exactly as printed (mount lever `Lf` in rows 1-2, `Le` in row 3). A verdict is
+"reproduced" when our number agrees with the paper's within the tolerance its row states, else
+"differs", with the reason. Every number in the summary is printed by the `halfcar` command listed in
+`summary.json` beside this file.
+"""
+
+
+def _summary(claims: list[Claim]) -> str:
+    rows = [[c.model, c.claim, c.paper, c.ours, f"**{c.verdict}**: {c.why}"] for c in claims]
+    return "## Summary\n\n" + table(["model", "claim", "paper", "ours", "verdict"], rows)
+
+
+def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], None]) -> list[Claim]:
+    """Write ``README.md``, ``summary.json`` and the figures into ``folder``; return the summary rows."""
+    claims: list[Claim] = []
+    bodies = []
+    total = len(models) * len(SECTIONS)
+    step = 0
+    for name in models:
+        model = load_model(name)
+        ctx = Context(model, model.defaults, folder)
+        parts = [f"## Model `{name}`\n\n{model.kernels.DESCRIPTION}.\n"]
+        for label, section in SECTIONS:
+            step += 1
+            say(f"[{step}/{total}] {name}: {label}")
+            parts.append(section(ctx))
+        claims.extend(ctx.claims)
+        bodies.append("\n".join(parts))
+    text = INTRO + "\n" + _summary(claims) + "\n" + "\n".join(bodies)
+    write_text(folder / "README.md", text)
+    summary = {
+        "paper": {"optimum": [paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY], "routh_lower_bound": paper.ROUTH_LOWER_BOUND},
+        "claims": [c.as_json() for c in claims],
+    }
+    write_text(folder / "summary.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
+    return claims
+
+
+def reproduce(out: str | Path, model: str = "both", quiet: bool = False) -> list[Claim]:
+    """Build the report into ``out`` (replacing it only when complete); return the summary rows."""
+    if model not in MODEL_CHOICES:
+        raise ValueError(f"--model {model!r}: choose one of {', '.join(MODEL_CHOICES)}")
+
+    def say(message: str) -> None:
+        if not quiet:
+            print(message, file=sys.stderr, flush=True)
+
+    with staged_directory(out) as folder:
+        claims = build_report(folder, MODEL_CHOICES[model], say)
+    return claims

@@ -1,0 +1,112 @@
+"""``halfcar reproduce``: sections, numbers equal to the commands' JSON, determinism, no partial report."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+
+import numpy as np
+import pytest
+
+from halfcar_sym.cli import main
+from halfcar_sym.report import reproduce as reproduce_module
+from halfcar_sym.report.claims import lookup
+from halfcar_sym.report.reproduce import reproduce
+from halfcar_sym.report.sections import below_split_share
+
+SECTION_TITLES = (
+    "## Summary",
+    "### Characteristic polynomial",
+    "### Routh-Hurwitz at tau = 0",
+    "### Stability chart (Fig. 2)",
+    "### Optimum (eq. 7)",
+    "### Frequency response (Fig. 3)",
+    "### Time histories and RMS (Figs. 4-8, Table 2)",
+)
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "halfcar"
+    reproduce(out, "halfcar", quiet=True)
+    return out
+
+
+def _run_json(argv: list[str], cwd) -> dict:
+    buffer = io.StringIO()
+    with contextlib.chdir(cwd), contextlib.redirect_stdout(buffer):
+        assert main(argv) == 0
+    return json.loads(buffer.getvalue())
+
+
+def test_every_section_and_figure_present(report):
+    text = (report / "README.md").read_text()
+    for title in SECTION_TITLES:
+        assert title in text
+    for name in (line.split("(")[1].rstrip(")") for line in text.splitlines() if line.startswith("![")):
+        assert (report / name).is_file() and (report / name).stat().st_size > 1000
+    assert "/work" not in text
+
+
+def test_summary_numbers_equal_command_json(report, tmp_path):
+    summary = json.loads((report / "summary.json").read_text())
+    claims = summary["claims"]
+    assert len(claims) >= 10
+    text = (report / "README.md").read_text()
+    seen = {}
+    for claim in claims:
+        assert claim["verdict"] in ("reproduced", "differs")
+        assert claim["ours"].replace("|", "\\|") in text
+        for source in claim["sources"]:
+            argv = source["command"][1:]
+            key = json.dumps(argv)
+            if key not in seen:
+                seen[key] = _run_json(argv, tmp_path)
+            got = lookup(seen[key], tuple(source["path"]))
+            if source["value"] is None and isinstance(got, list):
+                continue  # arrays: checked through the derived number below
+            assert got == source["value"], (claim["claim"], source)
+    fig3 = [c for c in claims if c["claim"].startswith("Fig. 3")][0]
+    data = seen[json.dumps(fig3["sources"][0]["command"][1:])]
+    share = below_split_share(np.array(data["frequency_hz"]), np.array(data["passive"]["objective"]),
+                              np.array(data["objective"]))
+    assert fig3["ours"].startswith(f"{100 * share:.0f} % ")
+
+
+def test_two_runs_identical(report, tmp_path):
+    again = tmp_path / "again"
+    reproduce(again, "halfcar", quiet=True)
+    for path in sorted(report.iterdir()):
+        assert (again / path.name).read_bytes() == path.read_bytes(), path.name
+
+
+def test_both_models_and_cli(tmp_path):
+    buffer = io.StringIO()
+    with contextlib.chdir(tmp_path), contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(io.StringIO()):
+        assert main(["reproduce", "--out", "rep", "--json"]) == 0
+    data = json.loads(buffer.getvalue())
+    assert {c["model"] for c in data["claims"]} == {"halfcar", "halfcar-paper"}
+    text = (tmp_path / "rep" / "README.md").read_text()
+    assert "## Model `halfcar`" in text and "## Model `halfcar-paper`" in text
+
+
+def test_interrupted_run_leaves_no_report(tmp_path, monkeypatch):
+    def broken(ctx):
+        raise KeyboardInterrupt
+
+    sections = list(reproduce_module.SECTIONS)
+    sections[3] = ("optimum", broken)
+    monkeypatch.setattr(reproduce_module, "SECTIONS", tuple(sections))
+    out = tmp_path / "report"
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(out, "halfcar", quiet=True)
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+    # An earlier complete report survives an interrupted rebuild untouched.
+    out.mkdir()
+    (out / "README.md").write_text("old report")
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(out, "halfcar", quiet=True)
+    assert (out / "README.md").read_text() == "old report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
