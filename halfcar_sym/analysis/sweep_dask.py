@@ -94,6 +94,7 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout: f
         threads_per_worker=1,
         processes=True,
         dashboard_address=None,
+        scheduler_kwargs={"dashboard_address": ":0"},  # HTTP endpoint on a free port (no clash on 8787)
         silence_logs=logging.ERROR,
         env=dict(WORKER_ENV),
         preload=[__name__],
