@@ -248,3 +248,31 @@ def test_bad_input_raises():
         integrate(A, A, np.ones(2), 0.1, 1.0, 1.0, 1.0, C, C, history=lambda t: np.zeros(2))
     with pytest.raises(ValueError, match="sorted"):
         integrate(A, A, np.ones(2), 0.1, 1.0, 1.0, 1.0, C, C, np.array([0.5, 0.2]))
+
+
+@pytest.mark.slow
+def test_jit_off_gives_the_same_numbers(oscillator):
+    """The kernels run as plain Python (NUMBA_DISABLE_JIT=1) and agree with the compiled ones."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np\n"
+        "from halfcar_sym import load_model\n"
+        "from halfcar_sym.analysis.integrate import integrate\n"
+        "from halfcar_sym.analysis.simulate import output_weights\n"
+        "m = load_model('oscillator'); p = m.parameters(zeta=0.1, wn=2.0)\n"
+        "A0, A1, B = m.kernels.first_order(1.5, p); Cy, Cd = output_weights(m, p)\n"
+        "s = integrate(A0, A1, B, 0.05, 0.73, 2.0, 1.3, Cy, Cd, np.linspace(0, 0.73, 7), max_step=0.01)\n"
+        "import json; print(json.dumps(np.concatenate([s.rms, s.z.ravel()]).tolist()))\n"
+    )
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    python = np.array(json.loads(res.stdout))
+    p = oscillator.parameters(zeta=0.1, wn=2.0)
+    A0, A1, B = oscillator.kernels.first_order(1.5, p)
+    Cy, Cd = output_weights(oscillator, p)
+    s = integrate(A0, A1, B, 0.05, 0.73, 2.0, 1.3, Cy, Cd, np.linspace(0, 0.73, 7), max_step=0.01)
+    np.testing.assert_allclose(python, np.concatenate([s.rms, s.z.ravel()]), rtol=1e-12, atol=1e-15)

@@ -92,9 +92,13 @@ def test_sample_times():
         sample_times(5.0, 1e9)
 
 
-def test_tiny_delay_is_refused(halfcar):
+def test_tiny_delay_is_refused_unless_nothing_is_delayed(halfcar):
+    p = halfcar.parameters()
     with pytest.raises(ParameterError, match="steps"):
-        simulate(halfcar, halfcar.parameters(), -1e5, 1e-9)
+        simulate(halfcar, p, -1e5, 1e-9)
+    run = simulate(halfcar, p, 0.0, 1e-9, t_end=1.0, rate=10.0)  # g = 0: the delay plays no part
+    assert run.steps_per_delay == 0
+    np.testing.assert_array_equal(run.rms, simulate(halfcar, p, 0.0, 0.0, t_end=1.0, rate=10.0).rms)
 
 
 def test_cli_writes_table_csv_and_figures(tmp_path):

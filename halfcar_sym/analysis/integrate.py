@@ -259,7 +259,7 @@ class DdeSolution:
     ``t`` (s) the sample times actually reached; ``z[k, j]`` output ``j`` at ``t[k]``;
     ``y[k]`` the state; ``mean_square[j] = (1/T) int_0^T z_j^2 dt`` over ``[0, T]``, ``T`` =
     ``t_reached``; ``stopped`` is true if the state left the bound (then ``t_reached`` is
-    when); ``step`` = h and ``steps_per_delay`` = m (0 for ``tau = 0``).
+    when); ``step`` = h and ``steps_per_delay`` = m (0 for ``tau = 0`` or when ``A1 = 0``).
     """
 
     t: np.ndarray
@@ -372,6 +372,8 @@ def integrate(A0: np.ndarray, A1: np.ndarray, B: np.ndarray, tau: float, t_end: 
     out_t = np.zeros(0) if out_t is None else np.ascontiguousarray(out_t, dtype=np.float64).reshape(-1)
     if out_t.size and (np.any(np.diff(out_t) < 0) or out_t[0] < 0 or out_t[-1] > t_end * (1 + 1e-12)):
         raise ValueError("sample times must be sorted and inside [0, t_end]")
+    if not np.any(A1):  # no delayed term (e.g. g = 0): the delay plays no part, so no step limit from it
+        tau = 0.0
     h, m, n_steps, h_last = step_grid(tau, t_end, max_step)
     y0, hist_stage, hist_y, hist_f = _history_arrays(history, history_derivative, n, h, m)
     if m == 0:

@@ -138,7 +138,7 @@ def simulate(model: Model, p: np.ndarray, g: float, tau: float, t_end: float = T
     A0, A1, B = k.first_order(float(g), p)
     Cy, Cd = output_weights(model, p)
     h_max = default_step(A0, A1, omega) if max_step is None else float(max_step)
-    h, m, n_steps, _ = step_grid(float(tau), float(t_end), h_max)
+    h, m, n_steps, _ = step_grid(float(tau) if np.any(A1) else 0.0, float(t_end), h_max)
     if n_steps > MAX_STEPS:
         raise ParameterError(
             f"delay {tau:g} s needs a step of at most the delay: {n_steps} steps over {t_end:g} s "
