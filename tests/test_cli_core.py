@@ -94,6 +94,13 @@ NUMERIC_COMMANDS = [
     ["models", "--json"],
     ["coefficients", "--json"],
     ["coefficients", "--symbolic", "--json"],
+    ["routh", "--json"],
+    ["roots", "--gain", "-1.2e5", "--delay", "0.03", "--json"],
+    ["scan", "--gain", "-2e5", "2e5", "--delay", "0", "0.1", "--grid", "21", "11", "--json"],
+    ["frf", "--gain", "-1.2e5", "--delay", "0.03", "--json"],
+    ["optimise", "--model", "halfcar-paper", "--norm", "at", "--json"],
+    ["simulate", "--gain", "-1.2e5", "--delay", "0.03", "--t-end", "0.5", "--json"],
+    ["reproduce", "--model", "halfcar-paper", "--json"],
 ]
 
 
