@@ -1,7 +1,7 @@
 """Is ``(g, tau)`` stable with a margin?  Two independent verdicts, both required.
 
 Feasible means every characteristic root has ``Re s <= -margin`` (1/s).  The
-verdict needs both: no root counted in ``Re s > -margin`` by the crossing
+verdict needs both: no root counted in ``Re s >= -margin`` by the crossing
 analysis (``chart.unstable_count``), and a spectral abscissa
 ``<= -margin`` from the rightmost roots (``roots.rightmost_roots``).  If the
 roots do not converge the abscissa is ``nan`` and the point is not feasible.
@@ -25,7 +25,7 @@ class Feasibility:
     gain: float  # N/m
     delay: float  # s
     margin: float  # 1/s
-    unstable_count: int  # roots with Re s > -margin, by the crossing analysis
+    unstable_count: int  # roots with Re s >= -margin, by the crossing analysis (a root on the line counts)
     spectral_abscissa: float  # 1/s, max Re s of the rightmost roots
     feasible: bool  # both verdicts say Re s <= -margin for every root
     agree: bool  # the two verdicts agree

@@ -102,7 +102,7 @@ class PointReport:
     delay: float  # s
     objective: float
     spectral_abscissa: float  # 1/s
-    unstable_count: int  # roots with Re s > -margin
+    unstable_count: int  # roots with Re s >= -margin (crossing analysis)
     feasible: bool
 
 

@@ -71,7 +71,7 @@ def _report(r: OptimumResult) -> str:
     ]
     if not pp.feasible:
         lines.append(f"the paper's point is not stable with margin {r.margin:g} 1/s "
-                     f"({pp.unstable_count} root(s) at Re s > -{r.margin:g})")
+                     f"({pp.unstable_count} root(s) at Re s >= -{r.margin:g})")
     return "\n".join(lines)
 
 
