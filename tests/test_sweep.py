@@ -113,8 +113,19 @@ def test_serial_results_against_independent_checks(serial_run):
     assert serial_run.summary["ci95"] == list(clopper_pearson(k, n))
 
 
-def test_killed_worker_still_gives_every_sample_once(client, serial_run, tmp_path):
-    cfg = config()
+def _rerun_keys(dask_scheduler) -> dict:
+    """Sweep task keys that the scheduler sent to a worker more than once."""
+    counts: dict = {}
+    for record in dask_scheduler.transition_log:
+        key, finish = record[0], record[2]
+        if isinstance(key, str) and key.startswith("halfcar-sweep-") and finish == "processing":
+            counts[key] = counts.get(key, 0) + 1
+    return {k: n for k, n in counts.items() if n > 1}
+
+
+def test_killed_worker_still_gives_every_sample_once(client, tmp_path):
+    cfg = config(samples=1600, chunk=200)  # chunks of about 0.1 s, so both workers are busy when one dies
+    serial = run_sweep(cfg, tmp_path / "serial")
     pids = client.run(os.getpid)
     victim = next(iter(pids.values()))
     killed = []
@@ -124,11 +135,13 @@ def test_killed_worker_still_gives_every_sample_once(client, serial_run, tmp_pat
             os.kill(victim, signal.SIGKILL)  # a worker process dies with chunks in flight
             killed.append(done)
 
-    res = run_sweep(cfg, tmp_path, client, progress=kill_after_first, window=4)
+    before = set(client.run_on_scheduler(_rerun_keys))
+    res = run_sweep(cfg, tmp_path / "dist", client, progress=kill_after_first, window=4)
     assert killed and sorted(res.computed) == list(range(cfg.n_chunks))
-    t = read_results(tmp_path)
+    assert set(client.run_on_scheduler(_rerun_keys)) - before  # the dead worker's work was run again
+    t = read_results(tmp_path / "dist")
     np.testing.assert_array_equal(t["sample"], np.arange(cfg.samples))  # every sample, exactly once
-    assert chunk_bytes(tmp_path, cfg) == chunk_bytes(serial_run.out, cfg)
+    assert chunk_bytes(tmp_path / "dist", cfg) == chunk_bytes(serial.out, cfg)
     client.wait_for_workers(2, timeout=60)
     assert victim not in client.run(os.getpid).values()  # the nanny replaced the dead worker
 
