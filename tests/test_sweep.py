@@ -204,6 +204,15 @@ def test_workers_are_single_threaded_and_free_of_sympy(client):
     assert sum(client.nthreads().values()) == 2
 
 
+def test_workers_that_cannot_run_the_kernels_give_one_clear_error(client):
+    from halfcar_sym.analysis.sweep_dask import WarmKernels, WorkerSetupError, warm_workers
+
+    with pytest.raises(WorkerSetupError, match="could not run the no-such-model kernels .*ModelError"):
+        warm_workers(client, WarmKernels("no-such-model", "stability", GAIN, DELAY, 0.2))
+    assert WarmKernels.name not in client.run_on_scheduler(lambda dask_scheduler: list(dask_scheduler.worker_plugins))
+    assert sum(client.nthreads().values()) == 2  # the workers are still there
+
+
 def test_chunk_is_a_pure_function():
     rows = np.repeat(P0[None, :], 3, axis=0)
     rows[:, 6] = [130000.0, 150000.0, 170000.0]

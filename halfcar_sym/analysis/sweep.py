@@ -378,11 +378,10 @@ def run_sweep(
         if client is None:
             results = _serial(tasks)
         else:
-            from halfcar_sym.analysis.sweep_dask import WarmKernels, map_chunks
+            from halfcar_sym.analysis.sweep_dask import WarmKernels, map_chunks, warm_workers
 
-            client.register_plugin(  # type: ignore[attr-defined]
-                WarmKernels(config.model, config.analysis, config.gain, config.delay, config.delay_max)
-            )
+            warm_workers(client, WarmKernels(config.model, config.analysis, config.gain, config.delay,
+                                             config.delay_max))  # type: ignore[arg-type]
             results = map_chunks(client, run_chunk, tasks, f"halfcar-sweep-{uuid.uuid4().hex[:12]}", window)
         done = len(skipped)
         try:

@@ -37,6 +37,10 @@ class SchedulerUnreachable(OSError):
     """The scheduler at the given address did not answer within the connect timeout."""
 
 
+class WorkerSetupError(RuntimeError):
+    """The cluster's workers could not load halfcar-sym's kernels (e.g. the package is not installed there)."""
+
+
 class WarmKernels(WorkerPlugin):
     """Per worker, once (and again on a replacement worker): one thread, kernels compiled or loaded."""
 
@@ -109,6 +113,19 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout: f
         cluster.close()
 
 
+def warm_workers(client: Client, plugin: WarmKernels) -> None:
+    """Register the warm-up plugin (it runs on every worker now and on every worker that joins later)."""
+    try:
+        client.register_plugin(plugin)
+    except Exception as exc:  # whatever a worker raised while importing or running the kernels
+        with contextlib.suppress(Exception):
+            client.unregister_worker_plugin(plugin.name)
+        raise WorkerSetupError(
+            f"the cluster's workers could not run the {plugin.model} kernels ({type(exc).__name__}: {exc}); "
+            "is halfcar-sym installed on them?"
+        ) from None
+
+
 def total_threads(client: Client) -> int:
     """Worker threads in the cluster now (at least 1)."""
     return max(1, sum(client.nthreads().values()))
@@ -156,4 +173,13 @@ def map_chunks(
         if live:
             client.cancel([future for _, future in live.values()])
 
-__all__ = ["WORKER_ENV", "SchedulerUnreachable", "WarmKernels", "connect", "map_chunks", "total_threads"]
+__all__ = [
+    "WORKER_ENV",
+    "SchedulerUnreachable",
+    "WarmKernels",
+    "WorkerSetupError",
+    "connect",
+    "map_chunks",
+    "total_threads",
+    "warm_workers",
+]

@@ -134,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
     _imports(args.format, distributed=True)
     config = build_config(args)
     from halfcar_sym.analysis.sweep import check_folder, run_sweep
-    from halfcar_sym.analysis.sweep_dask import SchedulerUnreachable, connect
+    from halfcar_sym.analysis.sweep_dask import SchedulerUnreachable, WorkerSetupError, connect
 
     if args.out is not None:
         check_folder(args.out, config)
@@ -142,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with connect(args.workers, args.scheduler, args.connect_timeout) as client:
             result = run_sweep(config, args.out, client, progress=lambda done, total: bar.update(done))
-    except SchedulerUnreachable as exc:
+    except (SchedulerUnreachable, WorkerSetupError) as exc:
         raise CliError(str(exc)) from None
     finally:
         bar.close()
