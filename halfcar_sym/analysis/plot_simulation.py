@@ -25,7 +25,9 @@ def figure_name(output: str) -> str:
     return f"fig{number}_{output}.png" if number is not None else f"{output}.png"
 
 
-def history_figure(output: str, controlled: TimeHistory, passive: TimeHistory | None, stable: bool) -> Figure:
+def history_figure(
+    output: str, controlled: TimeHistory, passive: TimeHistory | None, stable: bool, gain_unit: str = "N/m"
+) -> Figure:
     """Time history of ``output``: passive (dashed) and delayed feedback (solid) against time in s."""
     fig = Figure(figsize=(7.5, 3.8), layout="constrained")
     ax = fig.subplots()
@@ -34,7 +36,7 @@ def history_figure(output: str, controlled: TimeHistory, passive: TimeHistory | 
     label = FIGURES.get(output, (None, output.replace("_", " ")))[1]
     if passive is not None:
         ax.plot(passive.t, passive.outputs[:, j], color="0.45", ls="--", lw=0.8, label="passive (g = 0)")
-    text = f"delayed feedback g = {controlled.gain:g} N/m, tau = {controlled.delay:g} s"
+    text = f"delayed feedback g = {controlled.gain:g} {gain_unit}, tau = {controlled.delay:g} s"
     if not stable:
         text += " (unstable)"
     ax.plot(controlled.t, controlled.outputs[:, j], color="C3", lw=0.8, label=text)

@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from halfcar_sym.analysis.feasibility import feasibility
-from halfcar_sym.analysis.plot_simulation import figure_name, history_figure
 from halfcar_sym.analysis.simulate import (
     DEFAULT_BOUND,
     DEFAULT_RATE,
@@ -66,14 +65,14 @@ def _csv(comparison: Comparison) -> tuple[list[str], list[np.ndarray]]:
     return header, columns
 
 
-def _report(comparison: Comparison) -> str:
+def _report(comparison: Comparison, unit: str) -> str:
     c = comparison.controlled
     head = ["indicator", "unit", "passive RMS", "feedback RMS", "reduction %"]
     rows = [[n, u, _fmt(a), _fmt(b), _fmt(r, ".1f")] for n, u, a, b, r in table_rows(comparison)]
     state = "stable" if comparison.stable else "UNSTABLE"
     delay_steps = f"tau/{c.steps_per_delay}" if c.steps_per_delay else "tau = 0"
     lines = [
-        f"model {c.model}: g = {c.gain:g} N/m, tau = {c.delay:g} s ({state}, spectral abscissa "
+        f"model {c.model}: g = {c.gain:g} {unit}, tau = {c.delay:g} s ({state}, spectral abscissa "
         f"{comparison.verdict.spectral_abscissa:.4g} 1/s); {c.force:g} cos({c.omega:g} t) N on the engine, "
         f"0-{c.t_end:g} s, zero initial history",
         f"RK4 step {c.step:.4g} s ({delay_steps}); RMS = sqrt((1/T) int_0^T x^2 dt) of the solution",
@@ -99,25 +98,28 @@ def run(args: argparse.Namespace) -> int:
         )
     if not verdict.feasible:
         print(
-            f"halfcar simulate: warning: (g, tau) = ({args.gain:g} N/m, {tau:g} s) is unstable "
+            f"halfcar simulate: warning: (g, tau) = ({args.gain:g} {model.kernels.GAIN_UNIT}, {tau:g} s) is unstable "
             f"(spectral abscissa {verdict.spectral_abscissa:.4g} 1/s): the response grows; simulating anyway",
             file=sys.stderr, flush=True,
         )
     comparison = compare(model, p, args.gain, tau, t_end=t_end, force=args.force, omega=args.omega, rate=rate,
                          passive=not args.no_passive, bound=bound, verdict=verdict)
+    from halfcar_sym.analysis.plot_simulation import figure_name, history_figure  # matplotlib: only when drawing
+
     out = Path(args.out)
     header, columns = _csv(comparison)
     files = [write_csv(out / "simulation.csv", header, columns)]
+    unit = model.kernels.GAIN_UNIT
     names = [r[0] for r in table_rows(comparison)]
     for name in names:
-        fig = history_figure(name, comparison.controlled, comparison.passive, comparison.stable)
+        fig = history_figure(name, comparison.controlled, comparison.passive, comparison.stable, unit)
         files.append(save_figure(fig, out / figure_name(name)))
     stopped = comparison.stopped_at
     if args.json:
         result = comparison.as_json()
         print_json(result)
     else:
-        print(_report(comparison))
+        print(_report(comparison, unit))
         print("wrote " + ", ".join(str(f) for f in files))
     if stopped is not None:
         which = "feedback" if comparison.controlled.stopped_at is not None else "passive"
