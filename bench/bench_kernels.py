@@ -12,6 +12,7 @@ import numpy as np
 import sympy as sp
 from numba import njit
 
+from bench.timing import best
 from halfcar_sym import load_model
 from halfcar_sym.models import definitions
 from halfcar_sym.symbolic.characteristic import E, s
@@ -39,15 +40,6 @@ def _lambdified():
     return sp.lambdify(args, det, modules="numpy")
 
 
-def _best(fn, repeat: int = 5) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def _cli_times() -> tuple[float, float, int]:
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_DEBUG_CACHE="1")
@@ -68,7 +60,7 @@ def main() -> None:
     n = 2_000_000
     svals = rng.normal(size=n) + 1j * rng.uniform(0, 100, size=n)
     _det_loop(svals[:10], g, tau, p)
-    t_loop = _best(lambda: _det_loop(svals, g, tau, p))
+    t_loop = best(lambda: _det_loop(svals, g, tau, p))
     rate = n / t_loop
     print(f"char_det in a numba loop (one core): {rate:.3g} evaluations/s ({1e9 / rate:.1f} ns each)")
 
@@ -76,12 +68,12 @@ def main() -> None:
     m = 2000
     pts = svals[:m]
     pars = list(p)
-    t_kernel = _best(lambda: [char_det(complex(x), g, tau, p) for x in pts]) / m
-    t_lam = _best(lambda: [lam(complex(x), g, tau, *pars) for x in pts], repeat=3) / m
+    t_kernel = best(lambda: [char_det(complex(x), g, tau, p) for x in pts]) / m
+    t_lam = best(lambda: [lam(complex(x), g, tau, *pars) for x in pts], repeat=3) / m
     print(f"per point from Python: kernel {t_kernel * 1e6:.2f} us, lambdify(numpy) on scalars {t_lam * 1e6:.1f} us")
     print(f"  per-point speed-up over scalar lambdify: {t_lam / t_kernel:.0f}x (target >= 50x)")
     big = svals[:200_000]
-    t_lam_vec = _best(lambda: lam(big, g, tau, *pars), repeat=3) / big.size
+    t_lam_vec = best(lambda: lam(big, g, tau, *pars), repeat=3) / big.size
     t_loop_each = t_loop / n
     print(f"vectorised lambdify(numpy) {t_lam_vec * 1e9:.0f} ns/point vs numba loop {t_loop_each * 1e9:.1f} ns/point")
     print(f"  numba-loop speed-up over vectorised lambdify: {t_lam_vec / t_loop_each:.1f}x")

@@ -10,6 +10,7 @@ import time
 import numpy as np
 import sympy as sp
 
+from bench.timing import best
 from halfcar_sym import load_model
 from halfcar_sym.analysis.objective import PEAK_REFINE_POINTS, Objective, ObjectiveSpec, rms_over_band
 from halfcar_sym.analysis.optimise import SearchSettings, optimise
@@ -74,15 +75,6 @@ def _rates(fns, rounds: int = 5, seconds: float = 0.3) -> list[float]:
     return best
 
 
-def _best_time(fn, repeat: int = 3) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def main() -> None:
     """Print evaluation rates, the ratio to lambdify, and optimise times (target < 2 s each)."""
     model = load_model(MODEL_NAME)
@@ -101,7 +93,7 @@ def main() -> None:
         for norm in ("peak", "rms", "at"):
             spec = ObjectiveSpec(norm=norm)
             result = optimise(m, pm, spec, SearchSettings())  # compiles and warms every kernel
-            t = _best_time(lambda m=m, pm=pm, spec=spec: optimise(m, pm, spec, SearchSettings()))
+            t = best(lambda m=m, pm=pm, spec=spec: optimise(m, pm, spec, SearchSettings()))
             sr = result.search
             print(f"optimise {name} --norm {norm}: {t:.2f} s (target < 2 s); "
                   f"{sr['objective_evaluations']} objective evaluations, {sr['unstable_count_calls']} margin checks, "

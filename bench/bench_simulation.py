@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from bench.timing import best_and_median
 from halfcar_sym import load_model
 from halfcar_sym.analysis.integrate import integrate
 from halfcar_sym.analysis.simulate import output_weights, sample_times, simulate
@@ -24,15 +25,6 @@ from tests.dde_reference import method_of_steps
 T_END, FORCE, OMEGA, RATE = 5.0, 300.0, 50.0, 1000.0
 POINTS = (("passive", 0.0, 0.0), ("stable feedback", -100000.0, 0.02), ("paper optimum", -155000.0, 0.02))
 TARGET = 1e-8
-
-
-def _best(fn, repeat: int) -> tuple[float, float]:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), float(np.median(times))
 
 
 def _rel(rms: np.ndarray, ref: np.ndarray) -> float:
@@ -113,12 +105,12 @@ def _jitcdde_matched(A0, A1, B, Cy, Cd, tau, ref, out_t):
                 continue
             err = _rel(rms, ref)
             if err <= TARGET:
-                t_run, _ = _best(lambda rtol=rtol, atol=atol: _jitcdde_run(dde, n, nz, rtol, atol, out_t), 3)
+                t_run, _ = best_and_median(lambda rtol=rtol, atol=atol: _jitcdde_run(dde, n, nz, rtol, atol, out_t), 3)
                 found.append((t_run, err, rtol, atol))
     if not found:
         return "no tolerance of the scan reached 1e-8 on every RMS"
     t_run, err, rtol, atol = min(found)
-    t_end_only, _ = _best(lambda: _jitcdde_run(dde, n, nz, rtol, atol, out_t[[0, -1]]), 3)
+    t_end_only, _ = best_and_median(lambda: _jitcdde_run(dde, n, nz, rtol, atol, out_t[[0, -1]]), 3)
     return t_run, t_end_only, err, rtol, atol, compile_time
 
 
@@ -139,9 +131,10 @@ def main() -> None:
         simulate(model, p, g, tau)  # compiled / loaded from the cache
         run = simulate(model, p, g, tau)
         err = _rel(run.rms, ref)
-        best, median = _best(lambda g=g, tau=tau: simulate(model, p, g, tau), 30)
-        raw, _ = _best(lambda A0=A0, A1=A1, B=B, tau=tau: integrate(A0, A1, B, tau, T_END, FORCE, OMEGA, Cy, Cd,
-                                                                     out_t), 30)
+        best, median = best_and_median(lambda g=g, tau=tau: simulate(model, p, g, tau), 30)
+        raw, _ = best_and_median(
+            lambda A0=A0, A1=A1, B=B, tau=tau: integrate(A0, A1, B, tau, T_END, FORCE, OMEGA, Cy, Cd, out_t), 30
+        )
         ok = "OK" if err <= TARGET and best < 5e-3 else "MISSED"
         print(f"  {label} (g = {g:g} N/m, tau = {tau:g} s): step {run.step:.3g} s; max RMS rel. error {err:.1e}; "
               f"simulate() best {best * 1e3:.2f} ms (median {median * 1e3:.2f}), integrate() {raw * 1e3:.2f} ms "

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.timing import best
 from halfcar_sym import load_model
 from halfcar_sym.analysis.chart import chart, is_stable, stable_delay_intervals
 from halfcar_sym.analysis.roots import rightmost_roots, spectral_abscissa
@@ -19,15 +20,6 @@ MODEL = load_model("halfcar")
 P = MODEL.parameters()
 GAINS = np.linspace(-2.5e5, 2.5e5, 1000)
 DELAYS = np.linspace(0.0, 0.12, 1000)
-
-
-def _best(fn, repeat: int = 5) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def _per_call(fn, n: int) -> float:
@@ -61,8 +53,8 @@ def main() -> None:
     """Print the measurements."""
     chart(MODEL, P, GAINS[:10], DELAYS)  # compile / load the caches
     chart(MODEL, P, GAINS[:10], DELAYS, 0.5)
-    t_chart = _best(lambda: chart(MODEL, P, GAINS, DELAYS))
-    t_margin = _best(lambda: chart(MODEL, P, GAINS, DELAYS, 0.5), repeat=3)
+    t_chart = best(lambda: chart(MODEL, P, GAINS, DELAYS))
+    t_margin = best(lambda: chart(MODEL, P, GAINS, DELAYS, 0.5), repeat=3)
     print(f"chart 1000 x 1000, margin 0:    {t_chart * 1e3:8.2f} ms  (target < 50 ms, one core)")
     print(f"chart 1000 x 1000, margin 0.5:  {t_margin * 1e3:8.2f} ms  (1-D search per gain column)")
     per_point, wrong = _spectral_sample()
