@@ -403,3 +403,11 @@ def test_cli_json_with_the_nominal_optimum(tmp_path):
     # Re s = -margin), so a sample is stable exactly when its ke exceeds -g.
     np.testing.assert_array_equal(t["stable"], t["ke"] > -summary["gain"])
     assert 0 < summary["stable_probability"] < 1
+
+
+def test_cli_defaults_are_the_api_defaults():
+    from halfcar_sym.analysis import sweep as api
+    from halfcar_sym.commands import sweep as cmd
+
+    assert (cmd.ANALYSES, cmd.DEFAULT_CHUNK, cmd.DEFAULT_DELAY_MAX) == (
+        api.ANALYSES, api.DEFAULT_CHUNK, api.DEFAULT_DELAY_MAX)
