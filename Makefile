@@ -33,5 +33,8 @@ lint: install
 demo: install
 	$(VENV)/bin/halfcar reproduce --out report
 
+# numba checks a cached kernel against its own file only: after editing a module that
+# other cached kernels call, drop the caches so nothing stale is loaded.
 clean:
 	rm -rf build dist *.egg-info .pytest_cache .ruff_cache
+	find . -path ./$(VENV) -prune -o \( -name '*.nbi' -o -name '*.nbc' \) -print -exec rm -f {} +

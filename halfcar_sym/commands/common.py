@@ -88,14 +88,31 @@ def number(text: str) -> float:
     return value
 
 
-def positive_int(text: str) -> int:
-    """``argparse`` type: an integer >= 1."""
+def _integer_at_least(text: str, least: int) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    if value < least:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= {least}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """``argparse`` type: an integer >= 1."""
+    return _integer_at_least(text, 1)
+
+
+def non_negative_int(text: str) -> int:
+    """``argparse`` type: an integer >= 0 (e.g. a seed)."""
+    return _integer_at_least(text, 0)
+
+
+def positive_number(text: str) -> float:
+    """``argparse`` type: a finite float > 0."""
+    value = number(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
     return value
 
 

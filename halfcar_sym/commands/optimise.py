@@ -27,21 +27,12 @@ from halfcar_sym.commands.common import (
     add_json_option,
     add_model_options,
     model_and_params,
+    non_negative_int,
     number,
     positive_int,
     print_json,
     table,
 )
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-    return value
 
 
 def _norm_text(r: OptimumResult) -> str:
@@ -118,7 +109,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help=f"search range of tau in s (default {tlo:g} {thi:g})")
     parser.add_argument("--margin", type=number, default=DEFAULT_MARGIN, metavar="A",
                         help="required stability margin: every root at Re s <= -A, 1/s (default %(default)g)")
-    parser.add_argument("--seed", type=_non_negative_int, default=DEFAULT_SEED, metavar="N",
+    parser.add_argument("--seed", type=non_negative_int, default=DEFAULT_SEED, metavar="N",
                         help="seed of the global search (default %(default)d)")
     add_model_options(parser)
     add_json_option(parser)

@@ -15,8 +15,10 @@ from halfcar_sym.commands.common import (
     add_model_options,
     check_delay,
     model_and_params,
+    non_negative_int,
     number,
     positive_int,
+    positive_number,
     print_json,
     table,
 )
@@ -26,23 +28,6 @@ DEFAULT_CONNECT_TIMEOUT = 3.0  # s
 ANALYSES = ("stability", "optimise")
 DEFAULT_CHUNK = 1000
 DEFAULT_DELAY_MAX = 0.2  # s
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-    return value
-
-
-def _positive(text: str) -> float:
-    value = number(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-    return value
 
 
 def _imports(fmt: str, distributed: bool) -> None:
@@ -168,21 +153,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     group.add_argument("--vary", action="append", required=True, metavar="NAME=SPEC",
                        help="vary a parameter: +-10%%, +-ABS, LO:HI (uniform) or normal:MEAN:SD (repeatable)")
     group.add_argument("--samples", type=positive_int, required=True, metavar="N", help="number of samples")
-    group.add_argument("--seed", type=_seed, default=0, metavar="S", help="seed of the sequence (default 0)")
+    group.add_argument("--seed", type=non_negative_int, default=0, metavar="S", help="seed of the sequence (default 0)")
     group.add_argument("--design", choices=("sobol", "lhs"), default="sobol",
                        help="scrambled Sobol or Latin hypercube (default sobol)")
     group = parser.add_argument_group("analysis")
     group.add_argument("--analysis", choices=ANALYSES, default="stability", help="default %(default)s")
     group.add_argument("--gain", type=number, metavar="G", help="gain g in N/m (default: the nominal optimum)")
     group.add_argument("--delay", type=number, metavar="T", help="delay tau in s (default: the nominal optimum)")
-    group.add_argument("--delay-max", type=_positive, metavar="T",
+    group.add_argument("--delay-max", type=positive_number, metavar="T",
                        help=f"window top for the stable delay intervals, s (default max({DEFAULT_DELAY_MAX}, 2 tau))")
     group = parser.add_argument_group("execution")
     where = group.add_mutually_exclusive_group()
     where.add_argument("--workers", type=positive_int, metavar="K",
                        help="LocalCluster worker processes (default: the machine's cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="use an existing cluster, e.g. tcp://host:8786")
-    group.add_argument("--connect-timeout", type=_positive, default=DEFAULT_CONNECT_TIMEOUT, metavar="S",
+    group.add_argument("--connect-timeout", type=positive_number, default=DEFAULT_CONNECT_TIMEOUT, metavar="S",
                        help="seconds to wait for --scheduler (default %(default)s)")
     group.add_argument("--chunk", type=positive_int, default=DEFAULT_CHUNK, metavar="M",
                        help="samples per task and per file (default %(default)s)")
