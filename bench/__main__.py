@@ -1,27 +1,34 @@
 """Run every benchmark module ``bench/bench_*.py`` (each has ``main()``), in name order.
 
+Each module runs in a fresh interpreter, so one benchmark's imports (for
+example a baseline library that configures logging) cannot disturb another.
 ``python -m bench [NAME ...]`` runs only the modules whose names contain one of NAME.
 """
 
 from __future__ import annotations
 
-import importlib
 import pkgutil
+import subprocess
 import sys
 from pathlib import Path
 
 
 def main(argv: list[str]) -> int:
-    """Run the selected benchmark modules."""
+    """Run the selected benchmark modules; non-zero if one of them failed."""
     here = Path(__file__).parent
     names = sorted(m.name for m in pkgutil.iter_modules([str(here)]) if m.name.startswith("bench_"))
     if argv:
         names = [n for n in names if any(a in n for a in argv)]
+    failed = []
     for name in names:
         print(f"== {name}", flush=True)
-        importlib.import_module(f"bench.{name}").main()
+        code = f"import bench.{name} as b; b.main()"
+        if subprocess.run([sys.executable, "-c", code], cwd=here.parent).returncode != 0:
+            failed.append(name)
         print(flush=True)
-    return 0
+    if failed:
+        print(f"failed: {', '.join(failed)}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
