@@ -140,11 +140,19 @@ def routh_section(ctx: Context) -> str:
         [Source(src, ("intervals", 0, 0), lo), Source(src, ("intervals", 0, 1), hi)],
     )
     rows = [[c.name, format_polynomial(c.coefficients), c.meaning] for c in result.conditions]
+    array = "\n".join(
+        f"s^{result.degree - k}: "
+        + " | ".join(f"({format_polynomial(np.asarray(c))})" for c in row if np.any(np.asarray(c) != 0))
+        + (f"   all over ({format_polynomial(np.asarray(result.denominators[k]))})" if k > 1 else "")
+        for k, row in enumerate(result.numerators)
+    )
     return (
         "### Routh-Hurwitz at tau = 0\n\n"
         f"Stability of `P(s) + g Q(s)` with `g` kept symbolic (`halfcar routh --model {ctx.name}`): each condition "
         "below must be positive.\n\n"
         + table(["condition", "polynomial in g (N/m)", "meaning"], rows)
+        + "\n<details><summary>Routh array (entry = numerator / the row's denominator, polynomials in g)</summary>"
+        "\n\n```text\n" + array + "\n```\n\n</details>\n"
         + f"\nStable for `g` in {ours} N/m. "
         + ("Bounded by " + "; ".join(bounding) + ". " if bounding else "")
         + f"The paper states `g > {paper.ROUTH_LOWER_BOUND:g} N/m`.\n"
@@ -368,10 +376,12 @@ def _rms_rows(passive: Comparison, scenarios: list[tuple[str, Comparison]]) -> l
         _, unit, ours_passive, _, _ = base[name]
         row = [f"{name} ({unit})", num(pub_passive, 3), num(ours_passive, 4),
                num(ours_passive / pub_passive if ours_passive else None, 3), num(pub_feedback, 3)]
-        for _, comp in scenarios:
+        for k, (_, comp) in enumerate(scenarios):
             rms = comp.controlled.rms_dict()[name]
             red = comp.reduction()[name]
             row += [num(rms, 4), "-" if red is None else f"{red:.1f}"]
+            if k == 0:
+                row.append(num(rms / pub_feedback if rms is not None else None, 3))
         row.append(f"{pub_red:.1f}")
         rows.append(row)
     return rows
@@ -428,8 +438,8 @@ def time_section(ctx: Context) -> str:
         red_sources,
     )
     header = ["indicator", "paper passive", "ours passive", "ours / paper", "paper feedback"]
-    for label, _ in scenarios:
-        header += [f"{label} RMS", f"{label} reduction %"]
+    for k, (label, _) in enumerate(scenarios):
+        header += [f"{label} RMS", f"{label} reduction %"] + (["paper's point / paper feedback"] if k == 0 else [])
     header.append("paper reduction %")
     paper_ratio_a = paper.TABLE_2["body_acceleration"][0] / paper.TABLE_2["body_displacement"][0]
     paper_ratio_p = paper.TABLE_2["pitch_acceleration"][0] / paper.TABLE_2["pitch_angle"][0]
