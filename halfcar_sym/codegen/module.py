@@ -33,7 +33,7 @@ def module_name(model_name: str) -> str:
     return model_name.replace("-", "_")
 
 
-def _placeholders(prefix: str, n: int) -> list[sp.Symbol]:
+def _coefficient_symbols(prefix: str, n: int) -> list[sp.Symbol]:
     return [sp.Symbol(f"{prefix}{k}") for k in range(n)]
 
 
@@ -57,7 +57,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
     n = ls.M.shape[0]
     n_out = len(ls.orders)
     nP, nQ = len(ch.P), len(ch.Q)
-    Pc, Qc = _placeholders("P", nP), _placeholders("Q", nQ)
+    Pc, Qc = _coefficient_symbols("P", nP), _coefficient_symbols("Q", nQ)
     coeff_lines = _coefficient_lines(Pc, ch.P) + _coefficient_lines(Qc, ch.Q)
     P_s, Q_s = horner(Pc, s), horner(Qc, s)
     dP_s = horner([c * (nP - 1 - k) for k, c in enumerate(Pc[:-1])], s) if nP > 1 else sp.Integer(0)
