@@ -13,7 +13,7 @@ from halfcar_sym.cli import main
 from halfcar_sym.report import reproduce as reproduce_module
 from halfcar_sym.report.claims import lookup
 from halfcar_sym.report.reproduce import reproduce
-from halfcar_sym.report.sections import below_split_share
+from halfcar_sym.report.response_sections import below_split_share
 
 SECTION_TITLES = (
     "## Summary",

@@ -3,7 +3,10 @@
 The report (``README.md``, ``summary.json`` and PNG figures) is built in a
 temporary folder and renamed into place, so an interrupted run leaves no
 partial report.  Its text depends only on the inputs: two runs give the same
-bytes.
+bytes.  Each section (``stability_sections``, ``response_sections``,
+``time_sections``) calls the same Python API the commands use, writes its
+figures, returns its Markdown and adds its rows to the summary; none computes
+anything of its own.
 """
 
 from __future__ import annotations
@@ -17,16 +20,11 @@ from halfcar_sym import paper
 from halfcar_sym.io import staged_directory, write_text
 from halfcar_sym.kernels import load_model
 from halfcar_sym.report.claims import Claim
+from halfcar_sym.report.context import Context
 from halfcar_sym.report.markdown import table
-from halfcar_sym.report.sections import (
-    Context,
-    characteristic_section,
-    chart_section,
-    optimum_section,
-    response_section,
-    routh_section,
-    time_section,
-)
+from halfcar_sym.report.response_sections import optimum_section, response_section
+from halfcar_sym.report.stability_sections import characteristic_section, chart_section, routh_section
+from halfcar_sym.report.time_sections import time_section
 
 MODEL_CHOICES = {"halfcar": ("halfcar",), "halfcar-paper": ("halfcar-paper",), "both": ("halfcar", "halfcar-paper")}
 
