@@ -116,6 +116,28 @@ def positive_number(text: str) -> float:
     return value
 
 
+def warn_about_stability(command: str, verdict: Any, unit: str, consequence: str) -> None:
+    """On stderr: a warning if the two stability verdicts disagree, and one if ``(g, tau)`` is unstable.
+
+    ``verdict`` is an ``analysis.feasibility.Feasibility``; ``consequence`` says
+    what instability means for this command's result.
+    """
+    g, tau, abscissa = verdict.gain, verdict.delay, verdict.spectral_abscissa
+    if not verdict.agree:
+        print(
+            f"halfcar {command}: warning: the stability verdicts disagree at (g, tau) = ({g:g}, {tau:g}) "
+            f"(crossing count {verdict.unstable_count}, spectral abscissa {abscissa:.3g}); treated as unstable",
+            file=sys.stderr,
+        )
+    if not verdict.feasible:
+        print(
+            f"halfcar {command}: warning: (g, tau) = ({g:g} {unit}, {tau:g} s) is unstable "
+            f"(spectral abscissa {abscissa:.4g} 1/s): {consequence}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
 def _plain(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {str(k): _plain(v) for k, v in obj.items()}

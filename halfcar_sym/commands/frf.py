@@ -9,7 +9,6 @@ warning goes to stderr and the JSON has ``"stable": false``.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +34,7 @@ from halfcar_sym.commands.common import (
     positive_int,
     print_json,
     table,
+    warn_about_stability,
 )
 from halfcar_sym.io import save_figure, write_csv
 
@@ -98,19 +98,7 @@ def run(args: argparse.Namespace) -> int:
     obj, obj_passive = _objective(closed, weights), _objective(passive, weights)
     verdict = feasibility(model, p, args.gain, tau, margin=0.0)
     unit = model.kernels.GAIN_UNIT
-    if not verdict.agree:
-        print(
-            f"halfcar frf: warning: the stability verdicts disagree at (g, tau) = ({args.gain:g}, {tau:g}) "
-            f"(crossing count {verdict.unstable_count}, spectral abscissa {verdict.spectral_abscissa:.3g}); "
-            "treated as unstable",
-            file=sys.stderr,
-        )
-    if not verdict.feasible:
-        print(
-            f"halfcar frf: warning: (g, tau) = ({args.gain:g} {unit}, {tau:g} s) is unstable "
-            f"(spectral abscissa {verdict.spectral_abscissa:.4g} 1/s): the closed-loop response is only formal",
-            file=sys.stderr,
-        )
+    warn_about_stability("frf", verdict, unit, "the closed-loop response is only formal")
     from halfcar_sym.analysis.plot_frf import frf_figure  # matplotlib is slow to import: only when drawing
 
     out = Path(args.out)

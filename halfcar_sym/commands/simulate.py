@@ -35,6 +35,7 @@ from halfcar_sym.commands.common import (
     number,
     print_json,
     table,
+    warn_about_stability,
 )
 from halfcar_sym.io import save_figure, write_csv
 
@@ -89,19 +90,7 @@ def run(args: argparse.Namespace) -> int:
     rate = _positive(args.rate, "--rate")
     bound = _positive(args.bound, "--bound")
     verdict = feasibility(model, p, args.gain, tau)
-    if not verdict.agree:
-        print(
-            f"halfcar simulate: warning: the stability verdicts disagree at (g, tau) = ({args.gain:g}, {tau:g}) "
-            f"(crossing count {verdict.unstable_count}, spectral abscissa {verdict.spectral_abscissa:.3g}); "
-            "treated as unstable",
-            file=sys.stderr,
-        )
-    if not verdict.feasible:
-        print(
-            f"halfcar simulate: warning: (g, tau) = ({args.gain:g} {model.kernels.GAIN_UNIT}, {tau:g} s) is unstable "
-            f"(spectral abscissa {verdict.spectral_abscissa:.4g} 1/s): the response grows; simulating anyway",
-            file=sys.stderr, flush=True,
-        )
+    warn_about_stability("simulate", verdict, model.kernels.GAIN_UNIT, "the response grows; simulating anyway")
     comparison = compare(model, p, args.gain, tau, t_end=t_end, force=args.force, omega=args.omega, rate=rate,
                          passive=not args.no_passive, bound=bound, verdict=verdict)
     from halfcar_sym.analysis.plot_simulation import figure_name, history_figure  # matplotlib: only when drawing

@@ -22,11 +22,7 @@ def build() -> LagrangianModel:
     x_e = coordinate("x_e", "m", "engine vertical displacement")
     x_c = coordinate("x_c", "m", "body centroid vertical displacement")
     theta = coordinate("theta", "rad", "body pitch angle")
-    sym = symbols()
-    Lf, Lr, Le = sym["Lf"], sym["Lr"], sym["Le"]
-    mc, Ic, me = sym["mc"], sym["Ic"], sym["me"]
-    ke, ksf, ksr = sym["ke"], sym["ksf"], sym["ksr"]
-    ce, csf, csr = sym["ce"], sym["csf"], sym["csr"]
+    Lf, Lr, Le, mc, Ic, me, ke, ksf, ksr, ce, csf, csr = symbols()
 
     def front(q: sp.Expr, th: sp.Expr) -> sp.Expr:
         return q - Lf * th

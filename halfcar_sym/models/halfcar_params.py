@@ -21,6 +21,6 @@ TABLE_1: tuple[Parameter, ...] = (
 )
 
 
-def symbols() -> dict[str, object]:
-    """The Table 1 symbols by name."""
-    return {str(par.symbol): par.symbol for par in TABLE_1}
+def symbols() -> tuple:
+    """The Table 1 symbols in table order: Lf, Lr, Le, mc, Ic, me, ke, ksf, ksr, ce, csf, csr."""
+    return tuple(par.symbol for par in TABLE_1)
