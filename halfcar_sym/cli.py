@@ -57,6 +57,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         sys.stderr.close()
         return 0
+    except OSError as exc:  # an output folder that cannot be made or written, a file that cannot be read
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"halfcar {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"halfcar {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -148,3 +148,18 @@ def test_pip_install_non_editable_gives_working_command(tmp_path):
         check=True,
     )
     assert where.stdout.strip().startswith(str(target)), "the installed copy, not the source tree, must be used"
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["frf", "--gain", "-1e5", "--delay", "0.02"], ["reproduce", "--model", "halfcar"]],
+    ids=["frf", "reproduce"],
+)
+def test_unwritable_output_one_line_exit_2(argv, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder\n")
+    res = run_cli(*argv, "--out", str(blocker / "out"))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert "Traceback" not in res.stderr and "error" in lines[-1] and "a-file" in lines[-1]
+    assert [p.name for p in tmp_path.iterdir()] == ["a-file"]
