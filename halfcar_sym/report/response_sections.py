@@ -121,9 +121,7 @@ def response_section(ctx: Context) -> str:
     ctx.claim(
         "Fig. 3: the reduction is mostly below 2 Hz",
         "large reduction of J at 0-2 Hz, little above (amplitudes small there)",
-        f"{100 * share:.0f} % of the reduction area int (J_passive - J) df lies below 2 Hz at our optimum; "
-        f"in dB the reduction is even ({np.mean(db[below]):.1f} dB mean below 2 Hz, "
-        f"{np.mean(db[~below]):.1f} dB above)",
+        f"{100 * share:.0f} % of the reduction area int (J_passive - J) df lies below 2 Hz at our optimum",
         share > 0.5,
         "the body modes near 1 Hz carry most of J, so most of the absolute reduction is there",
         [Source(src, ("objective",), None), Source(src, ("passive", "objective"), None)],
@@ -136,6 +134,7 @@ def response_section(ctx: Context) -> str:
         f"The passive objective peaks at {num(float(f[peak_i]), 3)} Hz ({num(float(passive[peak_i]), 4)} m/N). "
         f"At our optimum (peak norm) the peak falls to {num(float(ours.max()), 4)} m/N. "
         f"{100 * share:.0f} % of the area between the passive and controlled curves lies below 2 Hz, as the paper "
-        "says; measured in dB, though, the reduction is about the same at every frequency. The curve at the paper's "
+        f"says; measured in dB, though, the reduction is about the same at every frequency "
+        f"({np.mean(db[below]):.1f} dB mean below 2 Hz, {np.mean(db[~below]):.1f} dB above). The curve at the paper's "
         "point is drawn for comparison only: that closed loop is unstable, so it has no steady response.\n"
     )

@@ -138,7 +138,7 @@ def chart_section(ctx: Context) -> str:
         f"no crossing for |g| < {num(bound, 6)} N/m (tangency at w = {num(bound_w, 4)} rad/s)",
         bound is not None and bool(np.all(stable[inside])),
         "|P(i w)| > |g Q(i w)| for every w there, and the system is stable at tau = 0",
-        [Source(src, ("delay_independent_gain",), bound)],
+        [Source(src, ("delay_independent_gain",), bound), Source(src, ("delay_independent_frequency",), bound_w)],
     )
     mirrored = stable[::-1]
     asym = float(np.mean(stable != mirrored))
@@ -146,8 +146,7 @@ def chart_section(ctx: Context) -> str:
     ctx.claim(
         "Fig. 2: stable region symmetric about the delay axis",
         "symmetric in g, since g appears squared",
-        f"curves g = +-G(w) are symmetric, the region is not: g < {num(s0, 6)} N/m is unstable for every tau; "
-        f"{100 * asym:.1f} % of the window's cells differ from their mirror image",
+        f"curves g = +-G(w) are symmetric, the region is not: g < {num(s0, 6)} N/m is unstable for every tau",
         asym == 0.0,
         "the squared gain only enters |P|^2 = g^2 |Q|^2; the crossing delays and the s = 0 root "
         "(g = -P(0)/Q(0), any tau) depend on the sign of g",
@@ -188,7 +187,8 @@ def chart_section(ctx: Context) -> str:
         "is checked against the rightmost characteristic roots in the test suite.\n\n"
         f"![stability chart]({fig_name})\n\n"
         + table(["gain (N/m)", f"stable delay intervals within [0, {CHART_DELAY[1]:g}] s"], rows)
-        + f"\nStable fraction of the window: {result.stable_fraction:.4f}. "
+        + f"\nStable fraction of the window: {result.stable_fraction:.4f}; {100 * asym:.1f} % of its cells differ "
+        "from their mirror image in g. "
         f"No crossing for |g| < {num(bound, 6)} N/m: delay-independent stability below it. "
         f"At g = {num(s0, 6)} N/m a real root passes through s = 0 for every delay, so the whole half-plane "
         "g < -P(0)/Q(0) is unstable, and the paper's optimum lies in it. Larger |g| on the positive side is "
