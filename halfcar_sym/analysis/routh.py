@@ -85,10 +85,6 @@ def _exact_div(num: np.ndarray, den: np.ndarray) -> np.ndarray:
     return quot
 
 
-def _is_zero(c: np.ndarray, reference: float) -> bool:
-    return bool(np.all(np.abs(c) <= NOISE * reference))
-
-
 def routh_rows(P: np.ndarray, Q: np.ndarray, g_scale: float = 1.0) -> tuple[list[list[np.ndarray]], str | None]:
     """Fraction-free Routh rows ``R_k[j]`` in ``u = g / g_scale`` (ascending coefficients), and a degeneracy note.
 
