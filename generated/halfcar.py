@@ -695,20 +695,34 @@ def polyval(c, x):
 
 
 @njit(cache=True)
+def ratio(n, d):
+    """n / d for complex values; nan + nan i where d is exactly 0 (a pole), never an error."""
+    if d == 0:
+        return complex(np.nan, np.nan)
+    return n / d
+
+
+@njit(cache=True)
 def transfer(s, g, tau, p, out):
-    """Write every output's transfer function to the excitation at complex s into out (complex)."""
+    """Write every output's transfer function to the excitation at complex s into out (complex).
+
+    At a root of det A (a pole) the values are nan, not an error.
+    """
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
     E = g * cmath.exp(-s * tau)
     D = polyval(P, s) + E * polyval(Q, s)
     for k in range(NP.shape[0]):
-        out[k] = (polyval(NP[k], s) + E * polyval(NQ[k], s)) / D
+        out[k] = ratio(polyval(NP[k], s) + E * polyval(NQ[k], s), D)
     return out
 
 
 @njit(cache=True)
 def frf(w, g, tau, p):
-    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex array."""
+    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex array.
+
+    At a pole on the axis (e.g. s = 0 when g = -P(0)/Q(0)) the values are nan, not an error.
+    """
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
     H = np.empty((NP.shape[0], w.shape[0]), dtype=np.complex128)
@@ -717,5 +731,5 @@ def frf(w, g, tau, p):
         E = g * cmath.exp(-s * tau)
         D = polyval(P, s) + E * polyval(Q, s)
         for k in range(NP.shape[0]):
-            H[k, j] = (polyval(NP[k], s) + E * polyval(NQ[k], s)) / D
+            H[k, j] = ratio(polyval(NP[k], s) + E * polyval(NQ[k], s), D)
     return H

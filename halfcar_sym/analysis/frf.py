@@ -44,25 +44,10 @@ def transfer_on_axis(model: Model, p: np.ndarray, g: float, tau: float, omega: n
     """Complex ``H[n_out, n_w]`` at ``s = i omega`` (omega in rad/s) from the vectorised kernel.
 
     At a point where the characteristic function vanishes on the axis (e.g.
-    ``s = 0`` with ``g = -P(0)/Q(0)``) the value is ``inf`` or ``nan`` there.
+    ``s = 0`` with ``g = -P(0)/Q(0)``) the value is ``nan`` there (the kernel never raises).
     """
     w = np.ascontiguousarray(omega, dtype=np.float64)
-    try:
-        return model.kernels.frf(w, float(g), float(tau), p)
-    except ZeroDivisionError:
-        return _transfer_with_poles(model, p, float(g), float(tau), w)
-
-
-def _transfer_with_poles(model: Model, p: np.ndarray, g: float, tau: float, w: np.ndarray) -> np.ndarray:
-    """Same as the kernel, from its coefficient kernels, letting a zero denominator give inf/nan."""
-    k = model.kernels
-    P, Q = k.char_coeffs(p)
-    NP, NQ = k.transfer_coeffs(p)
-    s = 1j * w
-    E = g * np.exp(-s * tau)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        D = np.polyval(P, s) + E * np.polyval(Q, s)
-        return np.array([(np.polyval(NP[i], s) + E * np.polyval(NQ[i], s)) / D for i in range(NP.shape[0])])
+    return model.kernels.frf(w, float(g), float(tau), p)
 
 
 def amplitude_db(amplitude: np.ndarray) -> np.ndarray:
