@@ -22,14 +22,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from halfcar_sym import paper
 from halfcar_sym.analysis.frf import DEFAULT_BAND_HZ, DEFAULT_POINTS, check_band, frequency_grid, transfer_on_axis
 from halfcar_sym.kernels import Model
 from halfcar_sym.params import ParameterError
 
 NORMS = ("peak", "rms", "at")
 DEFAULT_NORM = "peak"
-DEFAULT_WEIGHTS = (0.3, 0.7)
-DEFAULT_OMEGA0 = 50.0  # rad/s
+DEFAULT_WEIGHTS = paper.WEIGHTS  # eq. (7): c1 = 0.3, c2 = 0.7
+DEFAULT_OMEGA0 = paper.OMEGA  # rad/s, the excitation of the time-domain study
 OBJECTIVE_OUTPUTS = ("body_displacement", "pitch_angle")
 PEAK_REFINE_POINTS = 33
 
