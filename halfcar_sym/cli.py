@@ -11,9 +11,8 @@ import importlib
 import sys
 
 from halfcar_sym import __version__
-from halfcar_sym.commands.common import CliError, OneLineParser
-from halfcar_sym.kernels import ModelError
-from halfcar_sym.params import ParameterError
+from halfcar_sym.commands.common import OneLineParser
+from halfcar_sym.errors import HalfcarError
 
 #: Subcommand modules in ``halfcar_sym.commands``, in help order.
 COMMANDS = (
@@ -50,10 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)
-    except (CliError, ParameterError, ModelError) as exc:
-        code = getattr(exc, "code", 2)
+    except HalfcarError as exc:
         print(f"halfcar {args.command}: error: {exc}", file=sys.stderr)
-        return code
+        return exc.exit_code
     except BrokenPipeError:
         sys.stderr.close()
         return 0

@@ -14,14 +14,13 @@ from types import ModuleType
 
 import numpy as np
 
+from halfcar_sym.errors import ModelError
 from halfcar_sym.generated import MODELS
 from halfcar_sym.params import ParameterError, build_vector
 
 DEFAULT_MODEL = "halfcar"
 
 
-class ModelError(ValueError):
-    """Unknown model name."""
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from halfcar_sym.errors import ParameterError
 
-class ParameterError(ValueError):
-    """Bad parameter input (unknown name, not a number, not finite, breaks a constraint)."""
+__all__ = ["ParameterError", "build_vector", "load_toml", "parse_assignments", "parse_number"]
 
 
 def parse_number(text: str, what: str) -> float:

@@ -38,6 +38,7 @@ from halfcar_sym import paper
 from halfcar_sym.analysis import chart
 from halfcar_sym.analysis.feasibility import Feasibility, feasibility
 from halfcar_sym.analysis.objective import Objective, ObjectiveSpec
+from halfcar_sym.errors import InfeasibleError
 from halfcar_sym.kernels import Model
 from halfcar_sym.params import ParameterError
 
@@ -49,7 +50,7 @@ PAPER_POINT = (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
 
-class NoFeasiblePoint(RuntimeError):
+class NoFeasiblePoint(InfeasibleError):
     """No point in the bounds was found (and verified) stable with the margin."""
 
 

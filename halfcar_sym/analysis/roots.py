@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from halfcar_sym.errors import ConvergenceError
+
 #: Chebyshev sizes tried in turn (the first two that agree are accepted).
 SIZES = (12, 18, 26, 36, 50, 70, 96, 132, 180, 250, 340)
 #: Newton: iterations and the relative step that counts as converged.
@@ -148,7 +150,7 @@ def rightmost_roots(model, p: np.ndarray, g: float, tau: float, count: int = 8, 
     ``tau == 0`` (or ``g == 0``) gives the eigenvalues of ``A0 + A1`` (``A0``),
     at most ``n`` roots.  Otherwise Chebyshev sizes from ``SIZES`` are tried
     until the Newton-refined rightmost ``count`` roots of two consecutive sizes
-    agree to ``tol`` (relative to ``max(1, |s|)``); ``RuntimeError`` if none do.
+    agree to ``tol`` (relative to ``max(1, |s|)``); ``ConvergenceError`` if none do.
     """
     if count < 1:
         raise ValueError("count must be >= 1")
@@ -173,7 +175,7 @@ def rightmost_roots(model, p: np.ndarray, g: float, tau: float, count: int = 8, 
             if np.all(np.abs(roots - previous) <= tol * scale):
                 return _result(roots, n_cheb)
         previous = roots
-    raise RuntimeError(f"rightmost roots did not converge up to Chebyshev size {SIZES[-1]} (g={g}, tau={tau})")
+    raise ConvergenceError(f"rightmost roots did not converge up to Chebyshev size {SIZES[-1]} (g={g}, tau={tau})")
 
 
 def _result(roots: np.ndarray, n_cheb: int) -> RootsResult:

@@ -54,6 +54,7 @@ from halfcar_sym import __version__
 from halfcar_sym.analysis import chart, crossing, roots, sweep_summary
 from halfcar_sym.analysis.sampling import VarySpec, draw_samples, parameter_rows
 from halfcar_sym.analysis.sweep_files import Schema, Table, chunk_name, intervals_column, read_chunks, write_chunk
+from halfcar_sym.errors import ComputationError
 from halfcar_sym.io import write_text
 from halfcar_sym.kernels import Model, load_model
 from halfcar_sym.params import ParameterError
@@ -101,7 +102,7 @@ HISTOGRAMS = {
     },
 }
 #: Exceptions that mark one sample as failed instead of stopping the sweep.
-SAMPLE_FAILURES: tuple[type[BaseException], ...] = (RuntimeError, np.linalg.LinAlgError, FloatingPointError)
+SAMPLE_FAILURES: tuple[type[BaseException], ...] = (ComputationError, np.linalg.LinAlgError)
 
 
 # ----------------------------------------------------------------------------------------------

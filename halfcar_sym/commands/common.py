@@ -11,16 +11,18 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from halfcar_sym.errors import HalfcarError
 from halfcar_sym.kernels import DEFAULT_MODEL, Model, load_model, model_names
 from halfcar_sym.params import ParameterError, load_toml, parse_assignments
 
 
-class CliError(Exception):
-    """A user-facing error: one line on stderr and exit ``code``."""
+class CliError(HalfcarError):
+    """A command-line error: one line on stderr and exit ``code``."""
 
     def __init__(self, message: str, code: int = 2) -> None:
         super().__init__(message)
         self.code = code
+        self.exit_code = code
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -22,6 +22,7 @@ from halfcar_sym.commands.common import (
     print_json,
     table,
 )
+from halfcar_sym.errors import ConvergenceError
 
 
 def run(args: argparse.Namespace) -> int:
@@ -32,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--count {args.count}: at most 200 roots")
     try:
         result = rightmost_roots(model, p, args.gain, tau, count=args.count)
-    except RuntimeError as exc:
+    except ConvergenceError as exc:
         raise CliError(str(exc), code=3) from None
     roots = [{"re": z.real, "im": z.imag} for z in result.roots]
     if args.json:
