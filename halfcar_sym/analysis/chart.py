@@ -28,6 +28,7 @@ from halfcar_sym.analysis.crossing import (
     delay_independent_bound,
 )
 from halfcar_sym.analysis.margin import count_from_events, margin_count_at, margin_events
+from halfcar_sym.errors import InputError, ModelError
 
 #: Gain columns per compiled call between progress updates.
 BLOCK = 64
@@ -36,15 +37,15 @@ BLOCK = 64
 def _pq(model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     P, Q = model.kernels.char_coeffs(p)
     if Q.shape[0] >= P.shape[0]:
-        raise ValueError(f"model {model.name}: deg Q >= deg P is a neutral delay equation, not handled here")
+        raise ModelError(f"model {model.name}: deg Q >= deg P is a neutral delay equation, not handled here")
     return P, Q
 
 
 def _check(g: float, tau: float, margin: float) -> None:
     if not (math.isfinite(g) and math.isfinite(tau) and math.isfinite(margin)):
-        raise ValueError(f"gain, delay and margin must be finite (g={g!r}, tau={tau!r}, margin={margin!r})")
+        raise InputError(f"gain, delay and margin must be finite (g={g!r}, tau={tau!r}, margin={margin!r})")
     if tau < 0 or margin < 0:
-        raise ValueError(f"need tau >= 0 and margin >= 0 (tau={tau!r}, margin={margin!r})")
+        raise InputError(f"need tau >= 0 and margin >= 0 (tau={tau!r}, margin={margin!r})")
 
 
 def unstable_count(model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> int:
@@ -209,11 +210,11 @@ def chart(
     gains = np.ascontiguousarray(gains, dtype=np.float64)
     delays = np.ascontiguousarray(delays, dtype=np.float64)
     if gains.ndim != 1 or delays.ndim != 1:
-        raise ValueError("gains and delays must be 1-D arrays")
+        raise InputError("gains and delays must be 1-D arrays")
     if not (np.all(np.isfinite(gains)) and np.all(np.isfinite(delays)) and math.isfinite(margin)):
-        raise ValueError("gains, delays and margin must be finite")
+        raise InputError("gains, delays and margin must be finite")
     if delays.size and delays.min() < 0 or margin < 0:
-        raise ValueError("delays and margin must be >= 0")
+        raise InputError("delays and margin must be >= 0")
     P, Q = _pq(model, p)
     order = np.argsort(delays, kind="mergesort")
     sorted_delays = delays[order]

@@ -33,6 +33,7 @@ from halfcar_sym.analysis.polynomials import (
     routh_count,
     square_magnitude,
 )
+from halfcar_sym.errors import ModelError
 
 TWO_PI = 2.0 * math.pi
 #: |Q(i w)| and |P(i w)| both below this (relative to their term sizes) means a common root on the axis.
@@ -220,7 +221,7 @@ class Crossing:
 def _pq(model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     P, Q = model.kernels.char_coeffs(p)
     if Q.shape[0] >= P.shape[0]:
-        raise ValueError(f"model {model.name}: deg Q >= deg P is a neutral delay equation, not handled here")
+        raise ModelError(f"model {model.name}: deg Q >= deg P is a neutral delay equation, not handled here")
     return P, Q
 
 

@@ -33,6 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from halfcar_sym.errors import InputError
+
 #: Classical RK4 nodes (stages 2 and 3 share c = 1/2 but have different stage values).
 RK4_C = (0.0, 0.5, 0.5, 1.0)
 #: Order of the method (global error O(h^4)).
@@ -316,17 +318,17 @@ def _history_arrays(history: History, history_derivative: Callable[[float], np.n
     if history is None or not callable(history):
         value = np.zeros(n) if history is None else np.asarray(history, dtype=np.float64).reshape(-1)
         if value.shape != (n,):
-            raise ValueError(f"the constant history must have {n} entries, got {value.shape[0]}")
+            raise InputError(f"the constant history must have {n} entries, got {value.shape[0]}")
         stage = np.broadcast_to(value, (rows, 4, n)).copy()
         grid = np.broadcast_to(value, (m + 1, n)).copy()
         return value.copy(), stage, grid, np.zeros((m + 1, n))
     if history_derivative is None:
-        raise ValueError("a history function needs history_derivative (its time derivative) for the dense output")
+        raise InputError("a history function needs history_derivative (its time derivative) for the dense output")
 
     def phi(fun: Callable[[float], np.ndarray], t: float) -> np.ndarray:
         value = np.asarray(fun(t), dtype=np.float64).reshape(-1)
         if value.shape != (n,):
-            raise ValueError(f"the history function must return {n} entries, got {value.shape[0]}")
+            raise InputError(f"the history function must return {n} entries, got {value.shape[0]}")
         return value
 
     stage = np.zeros((rows, 4, n))
@@ -362,16 +364,16 @@ def integrate(A0: np.ndarray, A1: np.ndarray, B: np.ndarray, tau: float, t_end: 
     if A0.shape != (n, n) or A1.shape != (n, n) or B.shape != (n,) or Cy.shape[1] != n or Cd.shape != Cy.shape:
         raise ValueError("inconsistent shapes of A0, A1, B, Cy, Cd")
     if not (tau >= 0.0 and math.isfinite(tau)):
-        raise ValueError(f"the delay must be finite and >= 0, got {tau!r}")
+        raise InputError(f"the delay must be finite and >= 0, got {tau!r}")
     if not (t_end > 0.0 and math.isfinite(t_end)):
-        raise ValueError(f"t_end must be finite and > 0, got {t_end!r}")
+        raise InputError(f"t_end must be finite and > 0, got {t_end!r}")
     if max_step is None:
         max_step = default_step(A0, A1, omega)
     if not max_step > 0.0:
-        raise ValueError(f"max_step must be > 0, got {max_step!r}")
+        raise InputError(f"max_step must be > 0, got {max_step!r}")
     out_t = np.zeros(0) if out_t is None else np.ascontiguousarray(out_t, dtype=np.float64).reshape(-1)
     if out_t.size and (np.any(np.diff(out_t) < 0) or out_t[0] < 0 or out_t[-1] > t_end * (1 + 1e-12)):
-        raise ValueError("sample times must be sorted and inside [0, t_end]")
+        raise InputError("sample times must be sorted and inside [0, t_end]")
     if not np.any(A1):  # no delayed term (e.g. g = 0): the delay plays no part, so no step limit from it
         tau = 0.0
     h, m, n_steps, h_last = step_grid(tau, t_end, max_step)

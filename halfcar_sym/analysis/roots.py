@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from halfcar_sym.errors import ConvergenceError
+from halfcar_sym.errors import ConvergenceError, InputError
 
 #: Chebyshev sizes tried in turn (the first two that agree are accepted).
 SIZES = (12, 18, 26, 36, 50, 70, 96, 132, 180, 250, 340)
@@ -153,9 +153,9 @@ def rightmost_roots(model, p: np.ndarray, g: float, tau: float, count: int = 8, 
     agree to ``tol`` (relative to ``max(1, |s|)``); ``ConvergenceError`` if none do.
     """
     if count < 1:
-        raise ValueError("count must be >= 1")
+        raise InputError("count must be >= 1")
     if not (math.isfinite(g) and math.isfinite(tau)) or tau < 0:
-        raise ValueError(f"need finite g and tau >= 0, got g={g!r}, tau={tau!r}")
+        raise InputError(f"need finite g and tau >= 0, got g={g!r}, tau={tau!r}")
     k = model.kernels
     a0, a1, _ = k.first_order(float(g), p)
     b, c = low_rank_factors(a1)

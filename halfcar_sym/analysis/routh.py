@@ -25,6 +25,7 @@ import numpy as np
 from numpy.polynomial import polynomial as npoly
 
 from halfcar_sym.analysis.polynomials import real_roots, root_bound
+from halfcar_sym.errors import ComputationError, ModelError
 
 #: Coefficients below this times the largest (per polynomial) are rounding noise.
 NOISE = 1e-12
@@ -81,7 +82,7 @@ def _exact_div(num: np.ndarray, den: np.ndarray) -> np.ndarray:
     quot, rem = npoly.polydiv(num, den)
     scale = np.max(np.abs(num)) if num.size else 1.0
     if rem.size and np.max(np.abs(rem)) > 1e-6 * scale:
-        raise ArithmeticError("Routh fraction-free division left a remainder")
+        raise ComputationError("Routh fraction-free division left a remainder")
     return quot
 
 
@@ -148,7 +149,7 @@ def routh_from_coefficients(P: np.ndarray, Q: np.ndarray) -> RouthResult:
     P = np.asarray(P, dtype=float)
     Q = np.asarray(Q, dtype=float)
     if Q.size > P.size:
-        raise ValueError("deg Q > deg P: not a retarded system")
+        raise ModelError("deg Q > deg P: not a retarded system")
     n = P.size - 1
     g_scale = abs(P[-1] / Q[-1]) if Q[-1] != 0 and P[-1] != 0 else 1.0
     rows, degenerate = routh_rows(P, Q, g_scale)

@@ -20,6 +20,7 @@ import numpy as np
 from halfcar_sym import paper
 from halfcar_sym.analysis.feasibility import Feasibility, feasibility
 from halfcar_sym.analysis.integrate import DdeSolution, default_step, integrate, step_grid
+from halfcar_sym.errors import ModelError
 from halfcar_sym.kernels import Model
 from halfcar_sym.params import ParameterError
 
@@ -62,7 +63,7 @@ def output_weights(model: Model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]
         elif order == 2:
             Cd[row, n:] = rows[row]
         else:
-            raise ValueError(f"output {k.OUTPUT_NAMES[row]}: derivative order {order} is not supported")
+            raise ModelError(f"output {k.OUTPUT_NAMES[row]}: derivative order {order} is not supported")
     return Cy, Cd
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from halfcar_sym.errors import InputError
 from halfcar_sym.io import write_bytes, write_text
 
 #: Output formats and their file extensions.
@@ -107,7 +108,7 @@ def write_chunk(path: str | Path, schema: Schema, table: Mapping[str, np.ndarray
         return write_bytes(path, encode_parquet(schema, table))
     if fmt == "csv":
         return write_text(path, encode_csv(schema, table))
-    raise ValueError(f"unknown format {fmt!r}")
+    raise InputError(f"unknown format {fmt!r}")
 
 
 def _empty(kind: str, n: int) -> np.ndarray:
@@ -123,7 +124,7 @@ def read_chunk(path: str | Path, schema: Schema, columns: Iterable[str] | None =
     wanted = list(columns) if columns is not None else [n for n, _ in schema]
     unknown = [c for c in wanted if c not in kinds]
     if unknown:
-        raise ValueError(f"unknown column {unknown[0]!r}")
+        raise InputError(f"unknown column {unknown[0]!r}")
     if path.suffix == ".parquet":
         import pyarrow.parquet as pq
 

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from halfcar_sym.errors import ModelError
+
 #: Constraints a parameter may carry, checked at run time on user input.
 CONSTRAINTS = ("> 0", ">= 0", "real")
 
@@ -31,7 +33,7 @@ class Parameter:
 
     def __post_init__(self) -> None:
         if self.constraint not in CONSTRAINTS:
-            raise ValueError(f"parameter {self.symbol}: unknown constraint {self.constraint!r}")
+            raise ModelError(f"parameter {self.symbol}: unknown constraint {self.constraint!r}")
 
 
 @dataclass(frozen=True)

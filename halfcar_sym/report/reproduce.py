@@ -17,6 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from halfcar_sym import paper
+from halfcar_sym.errors import InputError
 from halfcar_sym.io import staged_directory, write_text
 from halfcar_sym.kernels import load_model
 from halfcar_sym.report.claims import Claim
@@ -87,7 +88,7 @@ def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], Non
 def reproduce(out: str | Path, model: str = "both", quiet: bool = False) -> list[Claim]:
     """Build the report into ``out`` (replacing it only when complete); return the summary rows."""
     if model not in MODEL_CHOICES:
-        raise ValueError(f"--model {model!r}: choose one of {', '.join(MODEL_CHOICES)}")
+        raise InputError(f"model {model!r}: choose one of {', '.join(MODEL_CHOICES)}")
 
     def say(message: str) -> None:
         if not quiet:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from halfcar_sym.errors import ModelError
 from halfcar_sym.symbolic.matrices import LinearSystem
 
 s = sp.Symbol("s")
@@ -36,7 +37,7 @@ def _split_affine(expr: sp.Expr, what: str) -> tuple[list[sp.Expr], list[sp.Expr
     """Coefficients in ``s`` (highest first) of the ``E^0`` and ``E^1`` parts."""
     poly = sp.Poly(sp.expand(expr), E)
     if poly.degree() > 1:
-        raise ValueError(f"{what} is not affine in g e^(-s tau): the delayed loop must be scalar")
+        raise ModelError(f"{what} is not affine in g e^(-s tau): the delayed loop must be scalar")
     part0 = poly.coeff_monomial(1)
     part1 = poly.coeff_monomial(E)
     return _coeffs(part0), _coeffs(part1)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from halfcar_sym.errors import ModelError
 from halfcar_sym.models.base import LagrangianModel, MatrixModel, Model
 
 
@@ -38,7 +39,7 @@ def _gradient(expr: sp.Expr, variables: tuple[sp.Symbol, ...]) -> sp.Matrix:
 def _constant_hessian(expr: sp.Expr, variables: tuple[sp.Symbol, ...], what: str) -> sp.Matrix:
     hess = sp.hessian(sp.expand(expr), variables)
     if any(h.has(*variables) for h in hess):
-        raise ValueError(f"{what} is not quadratic in {variables}: the model must be linear")
+        raise ModelError(f"{what} is not quadratic in {variables}: the model must be linear")
     return hess.applyfunc(sp.expand)
 
 
@@ -47,9 +48,9 @@ def _output_map(model: Model, q: tuple[sp.Symbol, ...]) -> tuple[sp.Matrix, tupl
     for out in model.outputs:
         grad = _gradient(out.expression, q)
         if sp.expand(out.expression - (grad.T * sp.Matrix(q))[0]) != 0 or any(g.has(*q) for g in grad):
-            raise ValueError(f"output {out.name} is not linear in the coordinates")
+            raise ModelError(f"output {out.name} is not linear in the coordinates")
         if out.order not in (0, 1, 2):
-            raise ValueError(f"output {out.name}: order must be 0, 1 or 2")
+            raise ModelError(f"output {out.name}: order must be 0, 1 or 2")
         rows.append(list(grad))
     return sp.Matrix(rows), tuple(out.order for out in model.outputs)
 
@@ -62,7 +63,7 @@ def from_lagrangian(model: LagrangianModel) -> LinearSystem:
     C = _constant_hessian(model.dissipation, qd, "dissipation")
     K = _constant_hessian(model.potential, q, "potential energy")
     if model.kinetic.has(*q) or model.dissipation.has(*q) or model.potential.has(*qd):
-        raise ValueError("T and D must depend on velocities only, V on coordinates only")
+        raise ModelError("T and D must depend on velocities only, V on coordinates only")
     Kd = (_gradient(model.feedback.acts_along, q) * _gradient(model.feedback.signal, q).T).applyfunc(sp.expand)
     b = _gradient(model.excitation.acts_along, q)
     outputs, orders = _output_map(model, q)
@@ -80,7 +81,7 @@ def from_matrix(model: MatrixModel) -> LinearSystem:
             for (ps, pe), coeff in poly.terms():
                 key = {(2, 0): "M", (1, 0): "C", (0, 0): "K", (0, 1): "Kd"}.get((ps, pe))
                 if key is None:
-                    raise ValueError(
+                    raise ModelError(
                         f"entry ({i + 1}, {j + 1}) has a term s^{ps} E^{pe}: not of the form M s^2 + C s + K + E Kd"
                     )
                 parts[key][i, j] = sp.expand(coeff)
@@ -95,4 +96,4 @@ def linear_system(model: Model) -> LinearSystem:
         return from_lagrangian(model)
     if isinstance(model, MatrixModel):
         return from_matrix(model)
-    raise TypeError(f"not a model definition: {type(model).__name__}")
+    raise ModelError(f"not a model definition: {type(model).__name__}")
