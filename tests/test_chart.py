@@ -215,7 +215,7 @@ def test_scan_command_writes_files_and_json(tmp_path):
     assert data["delay_independent_gain"] == pytest.approx(71636.95, rel=1e-6)
     assert len(data["columns"]) == 41 and 0 < data["stable_fraction"] < 1
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["chart.csv", "chart.npz", "crossings.csv", "intervals.csv", "scan.png"]
+    assert names == [".halfcar-output.json", "chart.csv", "chart.npz", "crossings.csv", "intervals.csv", "scan.png"]
     grid = np.load(out / "chart.npz")
     assert grid["counts"].shape == (41, 23)
     column = data["columns"][30]

@@ -7,7 +7,7 @@ import stat
 
 import pytest
 
-from halfcar_sym.io import staged_directory, write_text
+from halfcar_sym.io import output_folder, write_text
 
 
 def _mode(path) -> int:
@@ -20,8 +20,8 @@ def test_written_files_have_ordinary_permissions(tmp_path):
         path = write_text(tmp_path / "a" / "out.txt", "x\n")
         assert path.read_text() == "x\n"
         assert _mode(path) == 0o644
-        with staged_directory(tmp_path / "report") as folder:
-            write_text(folder / "README.md", "r\n")
+        with output_folder(tmp_path / "report", "reproduce") as staged:
+            write_text(staged.path / "README.md", "r\n")
         assert _mode(tmp_path / "report") == 0o755
         assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "report"]
     finally:

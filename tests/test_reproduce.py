@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from halfcar_sym.cli import main
+from halfcar_sym.io import OUTPUT_MANIFEST, output_folder, read_output_manifest
 from halfcar_sym.report import reproduce as reproduce_module
 from halfcar_sym.report.claims import lookup
 from halfcar_sym.report.reproduce import reproduce
@@ -104,9 +105,16 @@ def test_interrupted_run_leaves_no_report(tmp_path, monkeypatch):
     assert not out.exists()
     assert list(tmp_path.iterdir()) == []
     # An earlier complete report survives an interrupted rebuild untouched.
-    out.mkdir()
-    (out / "README.md").write_text("old report")
+    with output_folder(out, "reproduce") as staged:
+        (staged.path / "README.md").write_text("old report")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
     with pytest.raises(KeyboardInterrupt):
         reproduce(out, "halfcar", quiet=True)
-    assert (out / "README.md").read_text() == "old report"
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_report_folder_lists_what_it_holds(report):
+    manifest = read_output_manifest(report)
+    assert manifest["command"] == "reproduce"
+    assert manifest["files"] == sorted(p.name for p in report.iterdir() if p.name != OUTPUT_MANIFEST)

@@ -28,6 +28,7 @@ from halfcar_sym.analysis.sweep_dask import connect  # dask.distributed is a tes
 from halfcar_sym.analysis.sweep_files import chunk_name, intervals_column, read_chunk, write_chunk
 from halfcar_sym.analysis.sweep_summary import clopper_pearson
 from halfcar_sym.cli import main as cli_main
+from halfcar_sym.errors import OutputError
 from halfcar_sym.params import ParameterError
 from tests.cli_helpers import run_cli
 
@@ -174,6 +175,27 @@ def test_resume_skips_finished_chunks(client, serial_run, tmp_path):
 def test_resume_refuses_a_different_sweep(serial_run):
     with pytest.raises(ParameterError, match="holds a different sweep .*seed"):
         run_sweep(config(seed=1), serial_run.out)
+
+
+def test_resume_refuses_a_foreign_file_and_removes_its_own_leftovers(tmp_path):
+    cfg, out = config(samples=4, chunk=2), tmp_path / "s"
+    run_sweep(cfg, out)
+    files = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert sorted(files) == sorted(["sweep.json", "summary.json", "chunk-000000.parquet", "chunk-000001.parquet",
+                                    "hist_spectral_abscissa.png", "hist_gain_bound.png"])
+    (out / "notes.txt").write_text("mine\n")
+    with pytest.raises(OutputError, match="holds notes.txt, which this sweep did not write"):
+        run_sweep(cfg, out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == {**files, "notes.txt": b"mine\n"}
+    # A killed run leaves a chunk missing and the temporary file of its atomic write: the rerun resumes.
+    (out / "notes.txt").unlink()
+    (out / "chunk-000001.parquet").unlink()
+    (out / ".chunk-000001.parquet.k1ll3d_x.tmp").write_bytes(b"half a chunk")
+    again = run_sweep(cfg, out)
+    assert again.computed == [1] and again.skipped == [0]
+    got = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert sorted(got) == sorted(files)
+    assert got["chunk-000001.parquet"] == files["chunk-000001.parquet"]
 
 
 @pytest.mark.parametrize(("gain", "delay"), [(GAIN, DELAY), (-160000.0, 0.01), (120000.0, 0.05)])
@@ -341,6 +363,14 @@ def test_cli_refuses_a_foreign_out_folder(tmp_path, capsys):
                                    "--out", str(tmp_path), capsys=capsys)
     assert code == 2 and "holds no sweep.json" in err and err.count("\n") == 1
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+
+
+def test_cli_refuses_a_file_as_out_folder(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("mine")
+    code, _, err = main_in_process("sweep", "--samples", "4", "--vary", "ke=+-1%", "--gain", "1", "--delay", "0",
+                                   "--out", str(tmp_path / "notes.txt"), capsys=capsys)
+    assert code == 2 and "is not a folder" in err and err.count("\n") == 1
+    assert [(p.name, p.read_text()) for p in tmp_path.iterdir()] == [("notes.txt", "mine")]
 
 
 def test_cli_unreachable_scheduler_fails_fast(tmp_path):

@@ -54,7 +54,7 @@ from halfcar_sym import __version__
 from halfcar_sym.analysis import chart, crossing, roots, sweep_summary
 from halfcar_sym.analysis.sampling import VarySpec, draw_samples, parameter_rows
 from halfcar_sym.analysis.sweep_files import Schema, Table, chunk_name, intervals_column, read_chunks, write_chunk
-from halfcar_sym.errors import ComputationError
+from halfcar_sym.errors import ComputationError, OutputError
 from halfcar_sym.io import write_text
 from halfcar_sym.kernels import Model, load_model
 from halfcar_sym.params import ParameterError
@@ -302,15 +302,30 @@ class SweepResult:
 
 
 def check_folder(out: str | Path, config: SweepConfig) -> None:
-    """``ParameterError`` unless ``out`` is new, empty, or holds this very sweep (which then resumes)."""
+    """``OutputError`` or ``ParameterError`` unless ``out`` is new, empty, or holds this very sweep (which resumes)."""
     _prepare_folder(Path(out), config.manifest(), create=False)
 
 
+def _own_names(manifest: dict) -> set[str]:
+    """The names a sweep with ``manifest`` writes into its folder."""
+    n_chunks = -(-int(manifest["samples"]) // int(manifest["chunk"]))
+    names = {MANIFEST, SUMMARY, *(chunk_name(i, manifest["format"]) for i in range(n_chunks))}
+    return names | {f"hist_{column}.png" for column in HISTOGRAMS[manifest["analysis"]]}
+
+
+def _leftover(name: str, own: set[str]) -> bool:
+    """Whether ``name`` is the temporary file of an atomic write of ``own`` that a killed run left behind."""
+    return name.startswith(".") and name.endswith(".tmp") and name[1:].rsplit(".", 2)[0] in own
+
+
 def _prepare_folder(folder: Path, manifest: dict, create: bool = True) -> None:
-    """Create ``folder`` with its manifest, or check that the manifest on disk is this sweep's."""
+    """Create ``folder`` with its manifest, or check that the folder holds this sweep and nothing else.
+
+    With ``create``, temporary files that a killed run left behind are removed.
+    """
     path = folder / MANIFEST
     if folder.exists() and not folder.is_dir():
-        raise ParameterError(f"--out {folder} is not a folder")
+        raise OutputError(f"--out {folder} is not a folder")
     if path.exists():
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
@@ -321,9 +336,20 @@ def _prepare_folder(folder: Path, manifest: dict, create: bool = True) -> None:
             raise ParameterError(
                 f"--out {folder} holds a different sweep ({', '.join(diff)} differ); use another --out or remove it"
             )
+        own = _own_names(manifest)
+        names = sorted(p.name for p in folder.iterdir())
+        foreign = [n for n in names if n not in own and not _leftover(n, own)]
+        if foreign:
+            more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
+            raise OutputError(f"--out {folder} holds {foreign[0]}{more}, which this sweep did not write; "
+                              "move it away or use another --out")
+        if create:
+            for name in names:
+                if name not in own:
+                    (folder / name).unlink(missing_ok=True)
         return
     if folder.exists() and any(folder.iterdir()):
-        raise ParameterError(f"--out {folder} exists, is not empty and holds no {MANIFEST}; use another folder")
+        raise OutputError(f"--out {folder} exists, is not empty and holds no {MANIFEST}; use another folder")
     if create:
         write_text(path, json.dumps(manifest, indent=2) + "\n")
 

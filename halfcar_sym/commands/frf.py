@@ -9,7 +9,6 @@ warning goes to stderr and the JSON has ``"stable": false``.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 
@@ -36,7 +35,7 @@ from halfcar_sym.commands.common import (
     table,
     warn_about_stability,
 )
-from halfcar_sym.io import save_figure, write_csv
+from halfcar_sym.io import check_output_folder, output_folder, save_figure, write_csv
 
 DEFAULT_OUT = "frf"
 
@@ -92,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
     tau = check_delay(args.delay)
     weights = check_weights(tuple(args.weights))
     f = frequency_grid(tuple(args.band), args.points)
+    check_output_folder(args.out, "frf")
     closed = frequency_response(model, p, args.gain, tau, f)
     passive = frequency_response(model, p, 0.0, 0.0, f)
     outputs = displacement_outputs(model)
@@ -101,11 +101,11 @@ def run(args: argparse.Namespace) -> int:
     warn_about_stability("frf", verdict, unit, "the closed-loop response is only formal")
     from halfcar_sym.analysis.plot_frf import frf_figure  # matplotlib is slow to import: only when drawing
 
-    out = Path(args.out)
     header, columns = _csv_columns(closed, passive, outputs, obj, obj_passive)
-    csv_path = write_csv(out / "frf.csv", header, columns)
     fig = frf_figure(closed, passive, outputs, obj, obj_passive, weights, verdict.feasible, unit)
-    png_path = save_figure(fig, out / "frf.png")
+    with output_folder(args.out, "frf") as staged:
+        csv_path = staged.final(write_csv(staged.path / "frf.csv", header, columns))
+        png_path = staged.final(save_figure(fig, staged.path / "frf.png"))
     if args.json:
         print_json(
             {

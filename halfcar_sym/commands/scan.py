@@ -27,7 +27,7 @@ from halfcar_sym.commands.common import (
     print_json,
     table,
 )
-from halfcar_sym.io import Progress, save_figure, write_csv, write_npz, write_text
+from halfcar_sym.io import Progress, check_output_folder, output_folder, save_figure, write_csv, write_npz, write_text
 
 DEFAULT_OUT = "scan"
 MAX_CELLS = 25_000_000
@@ -99,12 +99,14 @@ def run(args: argparse.Namespace) -> int:
     """Compute the chart, write the files, print a summary (or JSON)."""
     model, p = model_and_params(args)
     _check_window(args)
+    check_output_folder(args.out, "scan")
     gains = np.linspace(*args.gain, args.grid[0])
     delays = np.linspace(*args.delay, args.grid[1])
     bar = Progress(gains.size, "scan", enabled=sys.stderr.isatty())
     result = chart(model, p, gains, delays, args.margin, progress=bar.update)
     bar.close()
-    files = write_outputs(model, p, result, Path(args.out))
+    with output_folder(args.out, "scan") as staged:
+        files = [str(staged.final(f)) for f in write_outputs(model, p, result, staged.path)]
     columns = [
         {"gain": float(g), "stable_delay_intervals": [list(iv) for iv in result.stable_delay_intervals(i)]}
         for i, g in enumerate(gains)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
@@ -37,7 +36,7 @@ from halfcar_sym.commands.common import (
     table,
     warn_about_stability,
 )
-from halfcar_sym.io import save_figure, write_csv
+from halfcar_sym.io import check_output_folder, output_folder, save_figure, write_csv
 
 DEFAULT_OUT = "simulation"
 #: Exit code of a run that left the bound.
@@ -89,20 +88,22 @@ def run(args: argparse.Namespace) -> int:
     t_end = _positive(args.t_end, "--t-end")
     rate = _positive(args.rate, "--rate")
     bound = _positive(args.bound, "--bound")
+    check_output_folder(args.out, "simulate")
     verdict = feasibility(model, p, args.gain, tau)
     warn_about_stability("simulate", verdict, model.kernels.GAIN_UNIT, "the response grows; simulating anyway")
     comparison = compare(model, p, args.gain, tau, t_end=t_end, force=args.force, omega=args.omega, rate=rate,
                          passive=not args.no_passive, bound=bound, verdict=verdict)
     from halfcar_sym.analysis.plot_simulation import figure_name, history_figure  # matplotlib: only when drawing
 
-    out = Path(args.out)
     header, columns = _csv(comparison)
-    files = [write_csv(out / "simulation.csv", header, columns)]
     unit = model.kernels.GAIN_UNIT
     names = [r[0] for r in table_rows(comparison)]
-    for name in names:
-        fig = history_figure(name, comparison.controlled, comparison.passive, comparison.stable, unit)
-        files.append(save_figure(fig, out / figure_name(name)))
+    with output_folder(args.out, "simulate") as staged:
+        files = [write_csv(staged.path / "simulation.csv", header, columns)]
+        for name in names:
+            fig = history_figure(name, comparison.controlled, comparison.passive, comparison.stable, unit)
+            files.append(save_figure(fig, staged.path / figure_name(name)))
+        files = [staged.final(f) for f in files]
     stopped = comparison.stopped_at
     if args.json:
         result = comparison.as_json()

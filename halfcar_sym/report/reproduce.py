@@ -1,8 +1,9 @@
 """``halfcar reproduce``: every claim of the paper computed afresh, written as a Markdown report.
 
 The report (``README.md``, ``summary.json`` and PNG figures) is built in a
-temporary folder and renamed into place, so an interrupted run leaves no
-partial report.  Its text depends only on the inputs: two runs give the same
+temporary folder and renamed into place (``halfcar_sym.io.output_folder``), so
+an interrupted run leaves no partial report and a folder the package did not
+write is refused, not replaced.  Its text depends only on the inputs: two runs give the same
 bytes.  Each section (``stability_sections``, ``response_sections``,
 ``time_sections``) calls the same Python API the commands use, writes its
 figures, returns its Markdown and adds its rows to the summary; none computes
@@ -18,7 +19,7 @@ from pathlib import Path
 
 from halfcar_sym import paper
 from halfcar_sym.errors import InputError
-from halfcar_sym.io import staged_directory, write_text
+from halfcar_sym.io import output_folder, write_text
 from halfcar_sym.kernels import load_model
 from halfcar_sym.report.claims import Claim
 from halfcar_sym.report.context import Context
@@ -86,7 +87,11 @@ def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], Non
 
 
 def reproduce(out: str | Path, model: str = "both", quiet: bool = False) -> list[Claim]:
-    """Build the report into ``out`` (replacing it only when complete); return the summary rows."""
+    """Build the report into ``out`` (replacing it only when complete); return the summary rows.
+
+    ``out`` must be new, empty, or a report folder written before (see
+    ``halfcar_sym.io.output_folder``); anything else is ``OutputError``.
+    """
     if model not in MODEL_CHOICES:
         raise InputError(f"model {model!r}: choose one of {', '.join(MODEL_CHOICES)}")
 
@@ -94,6 +99,6 @@ def reproduce(out: str | Path, model: str = "both", quiet: bool = False) -> list
         if not quiet:
             print(message, file=sys.stderr, flush=True)
 
-    with staged_directory(out) as folder:
-        claims = build_report(folder, MODEL_CHOICES[model], say)
+    with output_folder(out, "reproduce") as staged:
+        claims = build_report(staged.path, MODEL_CHOICES[model], say)
     return claims
