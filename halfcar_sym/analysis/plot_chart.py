@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from halfcar_sym.analysis.chart import ChartResult
-from halfcar_sym.analysis.crossing import crossing_curves, static_boundary
+from halfcar_sym.analysis.crossing import crossing_curves
 
 
 def _curve_segments(gains: np.ndarray, delays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -24,6 +24,34 @@ def _uniform(x: np.ndarray) -> bool:
     return bool(np.all(d > 0) and np.ptp(d) <= 1e-9 * abs(d.mean()))
 
 
+def real_root_gain(model, p: np.ndarray, margin: float, delays: np.ndarray) -> np.ndarray | None:
+    """Gain (model's unit) at which ``s = -margin`` is a root, for each delay in s; ``None`` if ``Q(-margin) = 0``.
+
+    ``P(-A) + g e^(A tau) Q(-A) = 0`` gives ``g = -e^(-A tau) P(-A) / Q(-A)``: for ``A = 0`` the
+    vertical line ``g = -P(0)/Q(0)`` (every delay), for ``A > 0`` a curve the real root crosses.
+    """
+    P, Q = model.kernels.char_coeffs(p)
+    q = float(np.polyval(Q, -margin))
+    if q == 0.0:
+        return None
+    return -float(np.polyval(P, -margin)) / q * np.exp(-margin * np.asarray(delays, dtype=float))
+
+
+def _draw_real_root_boundary(ax, model, p, margin: float, t_lo: float, t_hi: float, window, unit: str) -> None:
+    """The curve where a real root sits on ``Re s = -margin``, labelled with what it is."""
+    ts = np.linspace(t_lo, t_hi, 201)
+    g = real_root_gain(model, p, margin, ts)
+    if g is None or not np.any((g >= window[0]) & (g <= window[1])):
+        return
+    if margin == 0.0:
+        label = f"real root at s = 0 (every tau): g = -P(0)/Q(0) = {g[0]:.6g} {unit}"
+    else:
+        a = f"{margin:g}"
+        label = (f"real root at s = -{a}: g = -e^(-{a} tau) P(-{a})/Q(-{a}), "
+                 f"{g[0]:.6g} {unit} at tau = {t_lo:g} s")
+    ax.plot(g, ts, color="tab:red", linewidth=1.2, label=label)
+
+
 def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float, float] | None = None):
     """Figure of ``result``: shaded stable region, crossing curves (margin 0) or crossing points, boundaries."""
     import matplotlib
@@ -32,10 +60,12 @@ def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
 
+    from halfcar_sym.analysis.plot_layout import fit_text, legend_outside
+
     unit = model.kernels.GAIN_UNIT
     g, t = result.gains, result.delays
     g_lo, g_hi, t_lo, t_hi = float(g.min()), float(g.max()), float(t.min()), float(t.max())
-    fig = Figure(figsize=(8.0, 5.6), layout="constrained")
+    fig = Figure(figsize=(8.0, 6.2), layout="constrained")
     ax = fig.add_subplot()
     order_t = np.argsort(t)
     stable = (result.counts[:, order_t] == 0).T.astype(float)
@@ -77,10 +107,9 @@ def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float
             ax.plot([], [], color="tab:blue", linestyle=":", label=f"|g| = {gd:.4g} {unit} (delay-independent bound)")
     else:
         ev_g = np.repeat(g, np.diff(result.event_start))
-        ax.plot(ev_g, result.event_delay, ".", color="black", markersize=1.5, label="crossings of Re s = -margin")
-    boundary = static_boundary(model, p)
-    if g_lo <= boundary <= g_hi:
-        ax.axvline(boundary, color="tab:red", linewidth=1.2, label=f"s = 0 root: g = {boundary:.6g} {unit}")
+        ax.plot(ev_g, result.event_delay, ".", color="black", markersize=1.5,
+                label=f"delays at which a root crosses Re s = -{result.margin:g} (per grid gain)")
+    _draw_real_root_boundary(ax, model, p, result.margin, t_lo, t_hi, (g_lo, g_hi), unit)
     if optimum is not None and g_lo <= optimum[0] <= g_hi and t_lo <= optimum[1] <= t_hi:
         ax.plot(*optimum, marker="*", color="tab:orange", markersize=13, markeredgecolor="black", linestyle="none",
                 label=f"paper's optimum ({optimum[0]:.6g} {unit}, {optimum[1]:g} s)")
@@ -91,6 +120,7 @@ def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float
     title = f"{model.name}: stability chart"
     if result.margin:
         title += f", margin {result.margin:g} 1/s"
-    ax.set_title(title + f" (stable fraction {result.stable_fraction:.3f})")
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    title += f" (stable fraction of the cells {result.stable_fraction:.3f})"
+    ax.set_title(fit_text(fig, title, 12, margin_in=1.2), fontsize=12)
+    legend_outside(fig, *ax.get_legend_handles_labels(), max_ncol=2)
     return fig

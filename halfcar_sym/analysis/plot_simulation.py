@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from matplotlib.figure import Figure
 
+from halfcar_sym.analysis.plot_layout import fit_text, legend_outside
 from halfcar_sym.analysis.simulate import TimeHistory
 
 #: Paper figure number and axis label of each ride indicator.
@@ -46,7 +47,7 @@ def history_figure(
     title = f"{label}, response to {controlled.force:g} cos({controlled.omega:g} t) N on the engine"
     if controlled.stopped_at is not None:
         title += f"; stopped at t = {controlled.stopped_at:.4g} s (diverging)"
-    ax.set_title(title, fontsize=9)
-    fig.legend(loc="outside lower center", ncol=2, fontsize=8)
+    ax.set_title(fit_text(fig, title, 9, margin_in=1.2), fontsize=9)
+    legend_outside(fig, *ax.get_legend_handles_labels(), max_ncol=2)
     ax.grid(True, alpha=0.3)
     return fig

@@ -13,6 +13,7 @@ of every varied parameter with one output (the spectral abscissa for
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -67,34 +68,58 @@ def summarise(table: Mapping[str, np.ndarray], varied: Sequence[str], sensitivit
     }
 
 
-def histogram_figure(values: np.ndarray, label: str, split: np.ndarray | None = None, bins: int = 50):
-    """A histogram figure of the finite ``values``; with ``split`` (bool) stable/unstable stacked."""
+def histogram_bins(n: int, most: int = 50) -> int:
+    """Rice's rule ``ceil(2 n^(1/3))`` bins for ``n`` values, between 5 and ``most``."""
+    return int(min(most, max(5, math.ceil(2.0 * max(n, 1) ** (1.0 / 3.0)))))
+
+
+def histogram_figure(values: np.ndarray, label: str, split: np.ndarray | None = None, bins: int | None = None):
+    """A histogram figure of the finite ``values``; with ``split`` (bool) stable/unstable stacked.
+
+    Counts are whole samples (integer ticks); the x ticks are few and in
+    scientific notation past 1e4, so they never run into each other.  Only the
+    groups that have samples get a legend entry (below the axes); the title
+    says how many samples are drawn and how many are not finite.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
+    from halfcar_sym.analysis.plot_layout import legend_outside
 
     v = np.asarray(values, dtype=np.float64)
     finite = np.isfinite(v)
-    fig = Figure(figsize=(6.0, 3.6))
+    n_finite = int(finite.sum())
+    fig = Figure(figsize=(6.0, 3.8), layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
-    if finite.any():
+    if n_finite:
         lo, hi = float(v[finite].min()), float(v[finite].max())
         if hi <= lo:  # every value the same (e.g. a zero-width sweep): one narrow bin around it
             half = max(abs(lo) * 1e-3, 1e-12)
             lo, hi = lo - half, hi + half
-        edges = np.linspace(lo, hi, bins + 1)
+        edges = np.linspace(lo, hi, (bins or histogram_bins(n_finite)) + 1)
         if split is None:
-            ax.hist(v[finite], bins=edges, color="tab:blue")
+            ax.hist(v[finite], bins=edges, color="tab:blue", edgecolor="white", linewidth=0.5)
         else:
             s = np.asarray(split, dtype=bool)
-            ax.hist([v[finite & s], v[finite & ~s]], bins=edges, stacked=True, color=["tab:green", "tab:red"],
-                    label=["stable", "unstable"])
-            ax.legend()
+            groups = [(name, color, v[finite & mask]) for name, color, mask in
+                      (("stable", "tab:green", s), ("unstable", "tab:red", ~s))]
+            groups = [(name, color, x) for name, color, x in groups if x.size]
+            ax.hist([x for _, _, x in groups], bins=edges, stacked=True, color=[c for _, c, _ in groups],
+                    edgecolor="white", linewidth=0.5,
+                    label=[f"{name} ({x.size} samples)" for name, _, x in groups])
+            legend_outside(fig, *ax.get_legend_handles_labels(), max_ncol=2)
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=6))
+    ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useMathText=True)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel(label)
-    ax.set_ylabel("samples")
+    ax.set_ylabel("samples per bin")
+    missing = v.size - n_finite
+    ax.set_title(f"{n_finite} of {v.size} samples" + (f" ({missing} not finite, not drawn)" if missing else ""),
+                 fontsize=9)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     return fig
 
 
@@ -110,4 +135,6 @@ def write_histograms(table: Mapping[str, np.ndarray], out: Path, columns: Mappin
     return files
 
 
-__all__ = ["CI_METHOD", "clopper_pearson", "histogram_figure", "spread", "summarise", "write_histograms"]
+__all__ = [
+    "CI_METHOD", "clopper_pearson", "histogram_bins", "histogram_figure", "spread", "summarise", "write_histograms",
+]

@@ -9,6 +9,7 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from halfcar_sym.analysis.plot_layout import fit_text, legend_outside  # noqa: E402
 from halfcar_sym.analysis.simulate import TimeHistory  # noqa: E402
 
 #: Indicator order and axis labels of the paper's Figs. 4-8.
@@ -22,7 +23,10 @@ HISTORY_PANELS = (
 
 
 def objective_figure(frequency_hz: np.ndarray, curves: list[tuple[str, np.ndarray, str]], title: str) -> Figure:
-    """The objective ``J`` in dB (20 log10 of m/N) against frequency in Hz; ``curves`` = (label, J, style)."""
+    """The objective ``J`` in dB (20 log10 of m/N) against frequency in Hz; ``curves`` = (label, J, style).
+
+    The legend sits below the axes.
+    """
     fig = Figure(figsize=(7.5, 4.2), layout="constrained")
     ax = fig.subplots()
     for label, values, style in curves:
@@ -32,14 +36,17 @@ def objective_figure(frequency_hz: np.ndarray, curves: list[tuple[str, np.ndarra
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("J = 0.3 |H_Xc| + 0.7 |H_theta|  (dB re 1 m/N)")
     ax.set_xlim(float(frequency_hz[0]), float(frequency_hz[-1]))
-    ax.set_title(title, fontsize=9)
+    ax.set_title(fit_text(fig, title, 9, margin_in=1.2), fontsize=9)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    legend_outside(fig, *ax.get_legend_handles_labels(), max_ncol=2)
     return fig
 
 
 def histories_figure(runs: list[tuple[str, TimeHistory, str]], title: str) -> Figure:
-    """Five panels (the paper's Figs. 4-8) with every run of ``runs`` = (label, history, style) overlaid."""
+    """Five panels (the paper's Figs. 4-8) with every run of ``runs`` = (label, history, style) overlaid.
+
+    The legend sits below the panels; a long title wraps.
+    """
     fig = Figure(figsize=(8.0, 11.0), layout="constrained")
     axes = fig.subplots(len(HISTORY_PANELS), 1, sharex=True)
     for ax, (name, label) in zip(axes, HISTORY_PANELS):
@@ -51,6 +58,6 @@ def histories_figure(runs: list[tuple[str, TimeHistory, str]], title: str) -> Fi
         ax.set_title(label, fontsize=9)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time (s)")
-    axes[0].legend(fontsize=7, loc="upper right")
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(fit_text(fig, title, 10), fontsize=10)
+    legend_outside(fig, *axes[0].get_legend_handles_labels(), max_ncol=2)
     return fig
