@@ -167,6 +167,7 @@ def test_frf_figure_draws_the_csv_phase(tmp_path, monkeypatch):
             keep_points = np.isfinite(y)
             np.testing.assert_allclose(x[keep_points], columns["frequency_hz"], rtol=1e-9)
             np.testing.assert_allclose(y[keep_points], columns[f"{prefix}{name}_phase_deg"], rtol=1e-8, atol=1e-8)
+            assert np.all(np.abs(np.diff(y)[np.isfinite(np.diff(y))]) <= 180.0), "a line drawn across a phase wrap"
 
 
 # --- time histories ----------------------------------------------------------------------------------------
@@ -197,7 +198,9 @@ def test_objective_figure_legend_off_the_curves():
     curves = [("passive (g = 0)", 1e-4 / (1.0 + f), "k--"),
               ("paper's point (-155000 N/m, 0.02 s), unstable: formal", 5e-5 / (1.0 + f), "C3:"),
               ("our optimum, peak norm (-147817 N/m, 0.02414 s)", 6e-5 / (1.0 + f), "C0-")]
-    assert_nothing_hidden(objective_figure(f, curves, "halfcar: objective amplitude (Fig. 3)"))
+    fig = objective_figure(f, curves, "halfcar: objective amplitude (Fig. 3)", split_hz=2.0)
+    assert_nothing_hidden(fig)
+    assert sorted(_labels(fig)) == sorted([label for label, _, _ in curves] + ["2 Hz, the paper's low/high split"])
 
 
 def test_simulation_figure_title_of_a_stopped_run_fits():

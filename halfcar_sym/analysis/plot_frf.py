@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from halfcar_sym.analysis.frf import FrequencyResponse, amplitude_db
-from halfcar_sym.analysis.plot_layout import break_at_wraps, legend_outside
+from halfcar_sym.analysis.plot_layout import break_at_wraps, fit_text, legend_outside
 
 OUTPUT_LABELS = {
     "body_displacement": "body centroid $X_c/F_d$",
@@ -33,7 +33,8 @@ def frf_figure(
 ) -> Figure:
     """Objective amplitude (top, if given), each output's amplitude (dB) and phase (deg) against frequency in Hz.
 
-    Dashed: passive (g = 0); solid: delayed feedback; one colour per output.
+    Dashed: passive (g = 0); solid: delayed feedback (``(g, tau)`` in the title, red if
+    unstable); one colour per output.
     The phase is the principal value in [-180, 180] deg that ``frf.csv`` holds,
     its line broken where it wraps.  The legend sits below the panels.
     """
@@ -41,9 +42,6 @@ def frf_figure(
     fig = Figure(figsize=(7.5, 2.9 * panels + 1.0), layout="constrained")
     axes = fig.subplots(panels, 1, sharex=True, squeeze=False)[:, 0]
     f = closed.frequency_hz
-    feedback = f"delayed feedback g = {closed.gain:g} {gain_unit}, tau = {closed.delay:g} s"
-    if not stable:
-        feedback += " (unstable: formal only)"
     passive_style = {"ls": "--", "lw": 1.0}
     feedback_style = {"ls": "-", "lw": 1.4}
     if objective is not None:
@@ -75,8 +73,10 @@ def frf_figure(
     phase.set_xlim(f[0], f[-1])
     phase.grid(True, alpha=0.3)
     handles += [Line2D([], [], color="0.3", **passive_style), Line2D([], [], color="0.3", **feedback_style)]
-    labels += ["passive (g = 0), dashed", feedback + ", solid"]
-    legend_outside(fig, handles, labels, max_ncol=3)
+    labels += ["passive (g = 0)", "delayed feedback"]
+    legend_outside(fig, handles, labels, max_ncol=5)
+    title = f"delayed feedback g = {closed.gain:g} {gain_unit}, tau = {closed.delay:g} s against passive (g = 0)"
     if not stable:
-        fig.suptitle("closed loop unstable at this (g, tau): its response is only formal", color="C3", fontsize=10)
+        title += "; closed loop UNSTABLE at this (g, tau): its response is only formal"
+    fig.suptitle(fit_text(fig, title, 10), fontsize=10, color="black" if stable else "C3")
     return fig

@@ -22,9 +22,11 @@ HISTORY_PANELS = (
 )
 
 
-def objective_figure(frequency_hz: np.ndarray, curves: list[tuple[str, np.ndarray, str]], title: str) -> Figure:
+def objective_figure(frequency_hz: np.ndarray, curves: list[tuple[str, np.ndarray, str]], title: str,
+                     split_hz: float | None = None) -> Figure:
     """The objective ``J`` in dB (20 log10 of m/N) against frequency in Hz; ``curves`` = (label, J, style).
 
+    ``split_hz``: a dotted line where the paper splits low from high frequencies.
     The legend sits below the axes.
     """
     fig = Figure(figsize=(7.5, 4.2), layout="constrained")
@@ -32,7 +34,8 @@ def objective_figure(frequency_hz: np.ndarray, curves: list[tuple[str, np.ndarra
     for label, values, style in curves:
         with np.errstate(divide="ignore"):
             ax.plot(frequency_hz, 20.0 * np.log10(values), style, lw=1.0, label=label)
-    ax.axvline(2.0, color="0.6", lw=0.6, ls=":")
+    if split_hz is not None:
+        ax.axvline(split_hz, color="0.6", lw=0.8, ls=":", label=f"{split_hz:g} Hz, the paper's low/high split")
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("J = 0.3 |H_Xc| + 0.7 |H_theta|  (dB re 1 m/N)")
     ax.set_xlim(float(frequency_hz[0]), float(frequency_hz[-1]))

@@ -111,6 +111,7 @@ def response_section(ctx: Context) -> str:
             (f"our optimum, peak norm ({best.gain:.6g} N/m, {best.delay:.4g} s)", ours, "C0-"),
         ],
         f"{ctx.name}: objective amplitude (Fig. 3)",
+        FIG3_SPLIT_HZ,
     )
     fig_name = ctx.save(fig, "fig3-objective")
     share = below_split_share(f, passive, ours)

@@ -35,24 +35,25 @@ def _rms_rows(passive: Comparison, scenarios: list[tuple[str, Comparison]]) -> l
 
 def time_section(ctx: Context) -> str:
     """Figs. 4-8 and Table 2: passive, the paper's point, our optima (peak and at-50-rad/s norms)."""
-    points = [("paper's point", paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)]
+    points = [("paper's point", "papers-point", paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)]
     for norm in ("peak", "at"):
         r = ctx.optima[norm]
-        points.append((f"our optimum ({norm})", r.gain, r.delay))
+        points.append((f"our optimum ({norm} norm)", f"our-optimum-{norm}", r.gain, r.delay))
     scenarios = [(label, compare(ctx.model, ctx.p, g, tau, verdict=feasibility(ctx.model, ctx.p, g, tau)))
-                 for label, g, tau in points]
+                 for label, _, g, tau in points]
     passive = scenarios[1][1]
     from halfcar_sym.report.figures import histories_figure
 
     figures = []
-    for label, comp in scenarios:
+    for (label, comp), (_, stem, _, _) in zip(scenarios, points):
         state = "stable" if comp.stable else f"UNSTABLE, spectral abscissa {comp.verdict.spectral_abscissa:.3g} 1/s"
         runs = [("passive (g = 0)", comp.passive, "k-"),
                 (f"{label}: g = {comp.controlled.gain:.6g} N/m, tau = {comp.controlled.delay:.4g} s", comp.controlled,
                  "C3-" if not comp.stable else "C0-")]
-        title = f"{ctx.name}: {label} ({state}); 300 cos(50 t) N on the engine, zero initial history"
-        stem = "figs4-8-" + label.replace("'", "").replace("(", "").replace(")", "").replace(" ", "-")
-        figures.append(ctx.save(histories_figure(runs, title), stem))
+        run = comp.controlled
+        title = (f"{ctx.name}: {label}, {state}; {run.force:g} cos({run.omega:g} t) N on the engine, "
+                 "zero initial history")
+        figures.append(ctx.save(histories_figure(runs, title), f"figs4-8-{stem}"))
     best = scenarios[1][1]
     peak = ctx.optima["peak"]
     src = ctx.argv("simulate", "--gain", cli_number(peak.gain), "--delay", cli_number(peak.delay))
