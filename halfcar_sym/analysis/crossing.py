@@ -112,6 +112,60 @@ def crossings_before(w, th, ch, tau):
 
 
 @njit(cache=True)
+def crossings_up_to(w, th, tau):
+    """How many crossing delays ``(th + 2 pi k) / w``, ``k >= 0``, are ``<= tau`` (a float)."""
+    x = w * tau - th
+    return math.floor(x / TWO_PI) + 1.0 if x >= 0.0 else 0.0
+
+
+@njit(cache=True)
+def interval_horizon(n0, omega, theta, change, m):
+    """A delay (s) from which on the count is at least 1 for good (``inf`` if no such bound is known).
+
+    With ``x_j = (w_j tau - theta_j) / 2 pi``, a destabilising frequency has passed at least
+    ``x_j`` crossings and a stabilising one at most ``x_j + 1`` once ``x_j >= 0``, so
+    ``count >= n0 + (S tau - sum_+ theta + sum_- theta) / pi - 2 m_-`` with
+    ``S = sum_+ w - sum_- w``.  ``S > 0`` whenever a pair crosses: the simple roots of the
+    crossing polynomial alternate in slope and the largest one destabilises.
+    """
+    s = 0.0
+    th = 0.0
+    t_theta = 0.0
+    n_minus = 0
+    any_crossing = False
+    for j in range(m):
+        if change[j] > 0:
+            s += omega[j]
+            th += theta[j]
+            any_crossing = True
+        elif change[j] < 0:
+            s -= omega[j]
+            th -= theta[j]
+            n_minus += 1
+            t_theta = max(t_theta, theta[j] / omega[j])
+            any_crossing = True
+    if not any_crossing:
+        return 0.0 if n0 >= 1 else math.inf
+    if s <= 0.0:
+        return math.inf
+    return max(t_theta, (math.pi * (1 + 2 * n_minus - n0) + th) / s, 0.0)
+
+
+@njit(cache=True)
+def decisive_events(P, Q, pp, qq, g, tau_max):
+    """``column_events_pq`` up to ``min(tau_max, interval_horizon)``: every crossing the stable intervals need."""
+    n = pp.shape[0]
+    omega = np.empty(n)
+    theta = np.empty(n)
+    change = np.empty(n, dtype=np.int64)
+    m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
+    n0 = routh_count(linear_combination(P, Q, g))
+    top = min(tau_max, interval_horizon(n0, omega, theta, change, m))
+    taus, ws, chs = branch_events(omega, theta, change, m, top)
+    return n0, taus, ws, chs
+
+
+@njit(cache=True)
 def count_at(P, Q, g, tau):
     """Unstable roots (``Re s >= 0``) of ``P + g e^{-s tau} Q`` at one point, by D-subdivision."""
     n0 = routh_count(linear_combination(P, Q, g))
@@ -146,6 +200,13 @@ def column_events_pq(P, Q, pp, qq, g, tau_max):
     theta = np.empty(n)
     change = np.empty(n, dtype=np.int64)
     m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
+    taus, ws, chs = branch_events(omega, theta, change, m, tau_max)
+    return n0, taus, ws, chs
+
+
+@njit(cache=True)
+def branch_events(omega, theta, change, m, tau_max):
+    """The crossing events ``(tau, w, change)`` up to ``tau_max`` of ``m`` crossing frequencies, by delay."""
     total = 0
     for j in range(m):
         if change[j] != 0 and theta[j] <= omega[j] * tau_max:
@@ -168,7 +229,7 @@ def column_events_pq(P, Q, pp, qq, g, tau_max):
             e += 1
             k += 1
     order = np.argsort(taus[:e], kind="mergesort")
-    return n0, taus[:e][order], ws[:e][order], chs[:e][order]
+    return taus[:e][order], ws[:e][order], chs[:e][order]
 
 
 @njit(cache=True)
