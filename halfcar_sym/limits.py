@@ -13,7 +13,7 @@ from __future__ import annotations
 from halfcar_sym.errors import SizeLimitError
 
 #: Memory one request may use (bytes).
-MEMORY_LIMIT = 2 * 1024**3
+MEMORY_LIMIT = 2_000_000_000
 #: Time one request may take (s); a sweep is resumable and is bounded by memory only.
 TIME_LIMIT = 600.0
 
@@ -29,9 +29,9 @@ CHART_BYTES_PER_ROW = 350
 SECONDS_PER_TRACE_STEP = 3.0e-7
 #: Counts are held exactly up to this (larger ones only arise with a margin and a long delay window).
 MAX_COUNT = 2**53
-#: ``halfcar simulate``: bytes per stored sample (two runs, every output and state, the CSV), seconds per RK4 step.
-SIMULATION_BYTES_PER_SAMPLE = 700
-SIMULATION_SECONDS_PER_STEP = 1.5e-6
+#: ``halfcar simulate``: bytes per stored sample of one run (every output and state, the CSV), seconds per RK4 step.
+SIMULATION_BYTES_PER_SAMPLE = 350
+SIMULATION_SECONDS_PER_STEP = 3.0e-7
 #: ``halfcar sweep``: bytes per sample (samples, result table, ranking) per column, and columns besides the varied.
 SWEEP_BYTES_PER_VALUE = 48
 SWEEP_RESULT_COLUMNS = 12
@@ -80,31 +80,31 @@ def search_time(points: int, evaluations: int, name: str = "points") -> None:
     frf_points(points, name)
 
 
-def chart_cells(n_gains: int, n_delays: int, name: str = "grid") -> None:
+def chart_cells(n_gains: int, n_delays: int, request: str) -> None:
     """A chart of ``n_gains x n_delays`` cells (counts and their files), before any crossing is computed."""
-    check_memory(f"{name} {n_gains} {n_delays}", float(n_gains) * float(n_delays) * CHART_BYTES_PER_CELL)
+    check_memory(request, float(n_gains) * float(n_delays) * CHART_BYTES_PER_CELL)
 
 
-def chart_work(n_gains: int, n_delays: int, rows: float, trace_steps: float, name: str = "grid") -> None:
+def chart_work(n_gains: int, n_delays: int, rows: float, trace_steps: float, request: str) -> None:
     """A chart's cells plus ``rows`` crossing rows and intervals and ``trace_steps`` steps of the margin trace."""
-    request = f"{name} {n_gains} {n_delays}"
     cells = float(n_gains) * float(n_delays)
     check_memory(request, cells * CHART_BYTES_PER_CELL + rows * CHART_BYTES_PER_ROW)
     check_time(request, trace_steps * SECONDS_PER_TRACE_STEP)
 
 
 def chart_count(count: float, margin: float, tau: float) -> None:
-    """A count of roots with ``Re s >= -margin`` that must be held exactly."""
+    """A count of roots with ``Re s >= -margin`` that must be held exactly (``inf``: too large to estimate)."""
     if count >= MAX_COUNT:
+        about = f"about {count:.3g}" if count < float("inf") else f"e^{margin * tau / 2:.4g} or so"
         raise SizeLimitError(
-            f"margin {margin:g} 1/s up to delay {tau:g} s: about {count:.3g} roots with Re s >= -{margin:g}, "
-            f"beyond the {MAX_COUNT:.3g} a count holds exactly; use a shorter delay window or a smaller margin"
+            f"margin {margin:g} 1/s up to delay {tau:g} s: {about} roots with Re s >= -{margin:g}, beyond the "
+            f"{MAX_COUNT:.3g} a count holds exactly; use a shorter delay window or a smaller margin"
         )
 
 
-def simulation(samples: int, steps: int, runs: int = 2, name: str = "t_end and rate") -> None:
+def simulation(samples: int, steps: int, runs: int = 1, name: str = "t_end and rate") -> None:
     """``runs`` runs of ``steps`` RK4 steps storing ``samples`` samples each."""
-    check_memory(f"{name}: {samples} samples", float(samples) * SIMULATION_BYTES_PER_SAMPLE)
+    check_memory(f"{name}: {samples} samples per run", float(samples) * runs * SIMULATION_BYTES_PER_SAMPLE)
     check_time(f"{name}: {steps} steps per run", float(steps) * runs * SIMULATION_SECONDS_PER_STEP)
 
 

@@ -16,7 +16,7 @@ from halfcar_sym.analysis.simulate import (
     simulate,
     table_rows,
 )
-from halfcar_sym.params import ParameterError
+from halfcar_sym.errors import SizeLimitError
 from tests.cli_helpers import run_cli
 
 JSON_KEYS = {"rms", "passive_rms", "reduction_percent", "stable", "spectral_abscissa", "stopped_at"}
@@ -88,13 +88,13 @@ def test_rms_is_continuous_not_the_sample_mean(halfcar):
 def test_sample_times():
     np.testing.assert_array_equal(sample_times(1.0, 4.0), [0.0, 0.25, 0.5, 0.75, 1.0])
     np.testing.assert_allclose(sample_times(0.3, 10.0), np.arange(4) / 10.0)
-    with pytest.raises(ParameterError, match="samples"):
+    with pytest.raises(SizeLimitError, match="samples"):
         sample_times(5.0, 1e9)
 
 
 def test_tiny_delay_is_refused_unless_nothing_is_delayed(halfcar):
     p = halfcar.parameters()
-    with pytest.raises(ParameterError, match="steps"):
+    with pytest.raises(SizeLimitError, match="steps"):
         simulate(halfcar, p, -1e5, 1e-9)
     run = simulate(halfcar, p, 0.0, 1e-9, t_end=1.0, rate=10.0)  # g = 0: the delay plays no part
     assert run.steps_per_delay == 0

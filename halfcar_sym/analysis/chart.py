@@ -504,7 +504,7 @@ def _check_grid(gains: np.ndarray, delays: np.ndarray, margin: float) -> None:
         raise InputError("gains, delays and margin must be finite")
     if delays.size and delays.min() < 0 or margin < 0:
         raise InputError("delays and margin must be >= 0")
-    limits.chart_cells(gains.size, delays.size, "gains x delays")
+    limits.chart_cells(gains.size, delays.size, f"a {gains.size} x {delays.size} chart")
 
 
 def chart(
@@ -539,14 +539,15 @@ def chart(
     n_rows = n_ivs = 0
     if n_d and n_g:
         lo, hi = float(sorted_delays[0]), float(sorted_delays[-1])
+        request = f"a {n_g} x {n_d} chart up to delay {hi:g} s" + (f" with margin {margin:g} 1/s" if margin else "")
         if margin == 0.0:
             row_est, needed = _plan_axis(P, Q, gains, lo, hi, n_d)
-            limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * needed.sum() + n_g), 0.0, "gains x delays")
+            limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * needed.sum() + n_g), 0.0, request)
         else:
             w_top, steps, tail_total = _margin_plan(P, Q, gains, margin, hi)
             row_est = np.minimum(steps + tail_total, 3.0 * n_d + 1.0)
             limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * np.minimum(steps, n_d).sum() + n_g),
-                              float(steps.sum()), "gains x delays")
+                              float(steps.sum()), request)
             budgets = np.array([_budget(s) for s in steps], dtype=np.int64)
         for a in range(0, n_g, BLOCK):
             b = min(a + BLOCK, n_g)

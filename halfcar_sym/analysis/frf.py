@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from halfcar_sym import limits
 from halfcar_sym.kernels import Model
 from halfcar_sym.params import ParameterError
 
@@ -37,6 +38,7 @@ def frequency_grid(band_hz: tuple[float, float] = DEFAULT_BAND_HZ, points: int =
     lo, hi = check_band(band_hz)
     if int(points) < 2:
         raise ParameterError(f"points {points}: need at least 2 frequencies")
+    limits.frf_points(int(points))
     return np.linspace(lo, hi, int(points))
 
 

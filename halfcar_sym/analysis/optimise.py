@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from halfcar_sym import paper
+from halfcar_sym import limits, paper
 from halfcar_sym.analysis import chart
 from halfcar_sym.analysis.feasibility import Feasibility, feasibility
 from halfcar_sym.analysis.objective import Objective, ObjectiveSpec
@@ -48,6 +48,8 @@ DEFAULT_MARGIN = 0.5  # 1/s
 DEFAULT_SEED = 0
 PAPER_POINT = (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+#: Objective evaluations of the polish, about (golden-section steps times a bounded minimisation each).
+POLISH_EVALUATIONS = 1000
 
 
 class NoFeasiblePoint(InfeasibleError):
@@ -86,6 +88,11 @@ class SearchSettings:
             raise ParameterError(f"population {self.population}: need >= 5 and more than the scan's seeds")
         object.__setattr__(self, "gain_bounds", (glo, ghi))
         object.__setattr__(self, "delay_bounds", (tlo, thi))
+
+    @property
+    def evaluations(self) -> int:
+        """Objective evaluations a search takes at most, about (population, interval scan, polish)."""
+        return self.population * (self.maxiter + 1) + 2 * self.scan_gains * self.scan_delays + POLISH_EVALUATIONS
 
 
 def _bounds(pair: tuple[float, float], what: str, unit: str) -> tuple[float, float]:
@@ -267,14 +274,19 @@ def optimise(
 
     spec = spec or ObjectiveSpec()
     settings = settings or SearchSettings()
+    limits.search_time(1 if spec.norm == "at" else spec.points, settings.evaluations)
     J = Objective(model, p, spec)
     A = settings.margin
     (glo, ghi), (tlo, thi) = settings.gain_bounds, settings.delay_bounds
     checks = {"unstable_count": 0, "verify": 0}
+    fewest = [math.inf, math.nan, math.nan]  # the smallest count seen and where
 
     def count(x: np.ndarray) -> float:
         checks["unstable_count"] += 1
-        return float(chart.unstable_count(model, p, float(x[0]), float(x[1]), margin=A))
+        n = float(chart.unstable_count(model, p, float(x[0]), float(x[1]), margin=A))
+        if n < fewest[0]:
+            fewest[:] = [n, float(x[0]), float(x[1])]
+        return n
 
     x0 = (0.0, tlo) if glo <= 0.0 <= ghi else None
     scan = interval_scan(model, p, J, settings)
@@ -327,9 +339,13 @@ def optimise(
                 chosen, verified = cand, v
                 break
     if chosen is None or verified is None:
+        seen = (
+            f" (the fewest roots with Re s >= -{A:g} at a point tried: {fewest[0]:.0f}, "
+            f"at g = {fewest[1]:.6g} N/m, tau = {fewest[2]:.6g} s)" if math.isfinite(fewest[0]) else ""
+        )
         raise NoFeasiblePoint(
             f"no point with every root at Re s <= -{A:g} 1/s was found in g {glo:g}..{ghi:g} N/m, "
-            f"tau {tlo:g}..{thi:g} s"
+            f"tau {tlo:g}..{thi:g} s{seen}"
         )
     j_opt, g_opt, tau_opt, stage = chosen
     passive = J(0.0, 0.0)

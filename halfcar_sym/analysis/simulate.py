@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from halfcar_sym import paper
+from halfcar_sym import limits, paper
 from halfcar_sym.analysis.feasibility import Feasibility, feasibility
 from halfcar_sym.analysis.integrate import DdeSolution, default_step, integrate, step_grid
 from halfcar_sym.errors import ModelError
@@ -32,10 +32,6 @@ OMEGA = paper.OMEGA
 DEFAULT_RATE = 1000.0
 #: A run stops when a state component (m, rad, m/s or rad/s) exceeds this in size.
 DEFAULT_BOUND = 1.0e3
-#: Most integration steps one run may take (the step is at most the delay).
-MAX_STEPS = 20_000_000
-#: Most samples one run may store.
-MAX_SAMPLES = 10_000_000
 #: Table 2's row order (the paper's Figs. 4-8 are in this order too).
 TABLE_ORDER = ("body_acceleration", "pitch_acceleration", "body_displacement", "pitch_angle", "engine_displacement")
 #: The paper's published Table 2, ``{output: (passive, time-delay feedback, reduction %)}``, SI units.
@@ -69,10 +65,14 @@ def output_weights(model: Model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 def sample_times(t_end: float, rate: float) -> np.ndarray:
     """``k / rate`` for ``k = 0, 1, ...`` up to ``t_end`` (s; ``t_end`` included when it is on the grid)."""
-    count = math.floor(t_end * rate * (1.0 + 1e-12)) + 1
-    if count > MAX_SAMPLES:
-        raise ParameterError(f"--rate {rate:g} Hz over {t_end:g} s gives {count} samples (at most {MAX_SAMPLES})")
+    count = sample_count(t_end, rate)
+    limits.simulation(count, 0, runs=1, name=f"rate {rate:g} Hz over {t_end:g} s")
     return np.minimum(np.arange(count) / rate, t_end)
+
+
+def sample_count(t_end: float, rate: float) -> int:
+    """How many samples ``sample_times(t_end, rate)`` holds."""
+    return math.floor(t_end * rate * (1.0 + 1e-12)) + 1
 
 
 @dataclass(frozen=True)
@@ -139,12 +139,7 @@ def simulate(model: Model, p: np.ndarray, g: float, tau: float, t_end: float = T
     A0, A1, B = k.first_order(float(g), p)
     Cy, Cd = output_weights(model, p)
     h_max = default_step(A0, A1, omega) if max_step is None else float(max_step)
-    h, m, n_steps, _ = step_grid(float(tau) if np.any(A1) else 0.0, float(t_end), h_max)
-    if n_steps > MAX_STEPS:
-        raise ParameterError(
-            f"delay {tau:g} s needs a step of at most the delay: {n_steps} steps over {t_end:g} s "
-            f"(at most {MAX_STEPS}); use a larger delay, a shorter --t-end, or delay 0"
-        )
+    check_steps(model, p, g, tau, t_end, omega, max_step)
     out_t = sample_times(float(t_end), float(rate))
     sol: DdeSolution = integrate(A0, A1, B, float(tau), float(t_end), float(force), float(omega), Cy, Cd, out_t,
                                  max_step=h_max, history=history, history_derivative=history_derivative, bound=bound)
@@ -154,6 +149,15 @@ def simulate(model: Model, p: np.ndarray, g: float, tau: float, t_end: float = T
         output_units=tuple(k.OUTPUT_UNITS), rms=None if sol.stopped else sol.rms,
         stopped_at=sol.t_reached if sol.stopped else None, step=sol.step, steps_per_delay=sol.steps_per_delay,
     )
+
+
+def check_steps(model: Model, p: np.ndarray, g: float, tau: float, t_end: float, omega: float = OMEGA,
+                max_step: float | None = None, runs: int = 1) -> None:
+    """``SizeLimitError`` if ``runs`` runs at ``(g, tau)`` over ``t_end`` s take too many steps (step <= delay)."""
+    A0, A1, _ = model.kernels.first_order(float(g), p)
+    h_max = default_step(A0, A1, omega) if max_step is None else float(max_step)
+    _, _, n_steps, _ = step_grid(float(tau) if np.any(A1) else 0.0, float(t_end), h_max)
+    limits.simulation(0, n_steps, runs, name=f"delay {tau:g} s over {t_end:g} s (the step is at most the delay)")
 
 
 def reduction_percent(controlled: TimeHistory, passive: TimeHistory) -> dict[str, float | None]:
@@ -209,6 +213,10 @@ def compare(model: Model, p: np.ndarray, g: float, tau: float, t_end: float = T_
 
     ``verdict`` (from ``feasibility.feasibility``) is computed if not given.
     """
+    runs = 2 if passive else 1
+    if t_end > 0 and rate > 0 and math.isfinite(t_end * rate) and tau >= 0:
+        limits.simulation(sample_count(t_end, rate), 0, runs, name=f"rate {rate:g} Hz over {t_end:g} s, {runs} runs")
+        check_steps(model, p, g, tau, t_end, omega, max_step)
     if verdict is None:
         verdict = feasibility(model, p, g, tau)
     controlled = simulate(model, p, g, tau, t_end, force, omega, rate, bound=bound, max_step=max_step)

@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-from halfcar_sym import __version__
+from halfcar_sym import __version__, limits
 from halfcar_sym.analysis import chart, crossing, roots, sweep_summary
 from halfcar_sym.analysis.sampling import VarySpec, draw_samples, parameter_rows
 from halfcar_sym.analysis.sweep_files import Schema, Table, chunk_name, intervals_column, read_chunks, write_chunk
@@ -226,6 +226,7 @@ class SweepConfig:
             raise ParameterError(f"unknown analysis {self.analysis!r} (known: {', '.join(ANALYSES)})")
         if self.samples < 1 or self.chunk < 1:
             raise ParameterError(f"need samples >= 1 and chunk >= 1, got {self.samples} and {self.chunk}")
+        limits.sweep(self.samples, len(self.vary))
         if not (math.isfinite(self.gain) and math.isfinite(self.delay)) or self.delay < 0:
             raise ParameterError(f"need a finite gain and a finite delay >= 0, got {self.gain!r}, {self.delay!r}")
         if not math.isfinite(self.delay_max) or self.delay_max <= 0:

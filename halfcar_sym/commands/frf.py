@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from halfcar_sym import limits
 from halfcar_sym.analysis.feasibility import Feasibility, feasibility
 from halfcar_sym.analysis.frf import (
     DEFAULT_BAND_HZ,
@@ -91,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     model, p = model_and_params(args)
     tau = check_delay(args.delay)
     weights = check_weights(tuple(args.weights))
+    limits.frf_points(args.points, "--points")
     f = frequency_grid(tuple(args.band), args.points)
     closed = frequency_response(model, p, args.gain, tau, f)
     passive = frequency_response(model, p, 0.0, 0.0, f)

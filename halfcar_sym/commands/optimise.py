@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 
+from halfcar_sym import limits
 from halfcar_sym.analysis.frf import DEFAULT_BAND_HZ, DEFAULT_POINTS
 from halfcar_sym.analysis.objective import DEFAULT_NORM, DEFAULT_OMEGA0, DEFAULT_WEIGHTS, NORMS, ObjectiveSpec
 from halfcar_sym.analysis.optimise import (
@@ -75,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
     settings = SearchSettings(
         gain_bounds=tuple(args.gain_bounds), delay_bounds=tuple(args.delay_bounds), margin=args.margin, seed=args.seed
     )
+    limits.search_time(1 if spec.norm == "at" else spec.points, settings.evaluations, "--points")
     try:
         result = optimise(model, p, spec, settings)
     except NoFeasiblePoint as exc:

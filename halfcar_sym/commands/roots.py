@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from halfcar_sym import limits
 from halfcar_sym.analysis.roots import rightmost_roots
 from halfcar_sym.commands.common import (
     CliError,
@@ -29,8 +30,7 @@ def run(args: argparse.Namespace) -> int:
     """Compute and print the rightmost roots (or JSON)."""
     model, p = model_and_params(args)
     tau = check_delay(args.delay)
-    if args.count > 200:
-        raise CliError(f"--count {args.count}: at most 200 roots")
+    limits.roots_count(args.count, "--count")
     try:
         result = rightmost_roots(model, p, args.gain, tau, count=args.count)
     except ConvergenceError as exc:

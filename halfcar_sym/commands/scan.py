@@ -1,9 +1,12 @@
 """``halfcar scan``: the exact stability chart over a ``(g, tau)`` window.
 
 Writes into ``--out``: ``chart.csv`` (one row per cell: gain, delay,
-unstable-root count), ``chart.npz`` (the grid, the counts and every crossing
-event), ``intervals.csv`` (exact stable delay intervals per gain),
-``crossings.csv`` (crossing events per gain) and ``scan.png``.
+unstable-root count), ``chart.npz`` (the grid, the counts and the crossings the
+grid resolves), ``intervals.csv`` (exact stable delay intervals per gain),
+``crossings.csv`` (crossings per gain; those within one gap between grid delays
+merged per count change, with how many each row stands for) and ``scan.png``.
+With a margin that no cell of the window has (no stable delay interval in any
+gain column), nothing is written and the exit status is 3.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from halfcar_sym import paper
+from halfcar_sym import limits, paper
 from halfcar_sym.analysis.chart import ChartResult, chart
 from halfcar_sym.analysis.crossing import static_boundary
 from halfcar_sym.commands.common import (
@@ -27,10 +30,10 @@ from halfcar_sym.commands.common import (
     print_json,
     table,
 )
+from halfcar_sym.errors import InfeasibleError
 from halfcar_sym.io import Progress, save_figure, write_csv, write_npz, write_text
 
 DEFAULT_OUT = "scan"
-MAX_CELLS = 25_000_000
 
 
 def _check_window(args: argparse.Namespace) -> None:
@@ -43,10 +46,20 @@ def _check_window(args: argparse.Namespace) -> None:
     n_g, n_t = args.grid
     if n_g < 2 or n_t < 2:
         raise CliError(f"--grid {n_g} {n_t}: need at least 2 x 2 cells")
-    if n_g * n_t > MAX_CELLS:
-        raise CliError(f"--grid {n_g} {n_t}: at most {MAX_CELLS} cells")
     if args.margin < 0:
         raise CliError(f"--margin {args.margin:g}: must be >= 0 (1/s)")
+    limits.chart_cells(n_g, n_t, f"--grid {n_g} {n_t}")
+
+
+def _check_margin_is_had(result: ChartResult) -> None:
+    """``InfeasibleError`` if a margin was asked for and no gain column has a stable delay interval."""
+    if result.margin > 0 and result.interval_lo.size == 0:
+        a = result.margin
+        raise InfeasibleError(
+            f"no point of the window has every root at Re s < -{a:g} 1/s: no stable delay interval in "
+            f"[{result.delays.min():g}, {result.delays.max():g}] s at any of the {result.gains.size} gains "
+            f"(exact crossing count; the fewest roots with Re s >= -{a:g} in a cell: {int(result.counts.min())})"
+        )
 
 
 def chart_csv(result: ChartResult) -> str:
@@ -75,6 +88,8 @@ def write_outputs(model, p: np.ndarray, result: ChartResult, out: Path) -> list[
             event_delay=result.event_delay,
             event_frequency=result.event_frequency,
             event_change=result.event_change,
+            event_count=result.event_count,
+            events_total=result.events_total,
             margin=np.array(result.margin),
         ),
     ]
@@ -85,8 +100,8 @@ def write_outputs(model, p: np.ndarray, result: ChartResult, out: Path) -> list[
     files.append(
         write_csv(
             out / "crossings.csv",
-            ["gain", "delay_s", "frequency_rad_s", "count_change"],
-            [ev_g, result.event_delay, result.event_frequency, result.event_change],
+            ["gain", "delay_s", "frequency_rad_s", "count_change", "events"],
+            [ev_g, result.event_delay, result.event_frequency, result.event_change, result.event_count],
             fmt="%.15g",
         )
     )
@@ -102,8 +117,11 @@ def run(args: argparse.Namespace) -> int:
     gains = np.linspace(*args.gain, args.grid[0])
     delays = np.linspace(*args.delay, args.grid[1])
     bar = Progress(gains.size, "scan", enabled=sys.stderr.isatty())
-    result = chart(model, p, gains, delays, args.margin, progress=bar.update)
-    bar.close()
+    try:
+        result = chart(model, p, gains, delays, args.margin, progress=bar.update)
+    finally:
+        bar.close()
+    _check_margin_is_had(result)
     files = write_outputs(model, p, result, Path(args.out))
     columns = [
         {"gain": float(g), "stable_delay_intervals": [list(iv) for iv in result.stable_delay_intervals(i)]}
@@ -118,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
                 "delay_independent_frequency": result.delay_independent_frequency,
                 "static_boundary_gain": static_boundary(model, p),
                 "stable_fraction": result.stable_fraction,
+                "crossing_events": int(result.events_total.sum()),
+                "crossing_rows": int(result.event_count.size),
                 "files": files,
                 "columns": columns,
             }
@@ -131,6 +151,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"no crossing for |g| < {result.delay_independent_gain:.8g} {unit} "
               f"(reached at w = {result.delay_independent_frequency:.6g} rad/s): delay-independent below it")
     print(f"s = 0 is a root for every delay at g = {static_boundary(model, p):.8g} {unit}")
+    if result.merged_events:
+        print(f"crossings.csv: {int(result.events_total.sum())} crossings in {result.event_count.size} rows "
+              "(those within one gap between grid delays merged per count change; column 'events')")
     step = max(1, gains.size // 12)
     rows = []
     for i in range(0, gains.size, step):

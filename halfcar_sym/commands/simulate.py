@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from halfcar_sym import limits
 from halfcar_sym.analysis.feasibility import feasibility
 from halfcar_sym.analysis.simulate import (
     DEFAULT_BOUND,
@@ -23,7 +24,9 @@ from halfcar_sym.analysis.simulate import (
     OMEGA,
     T_END,
     Comparison,
+    check_steps,
     compare,
+    sample_count,
     table_rows,
 )
 from halfcar_sym.commands.common import (
@@ -89,6 +92,9 @@ def run(args: argparse.Namespace) -> int:
     t_end = _positive(args.t_end, "--t-end")
     rate = _positive(args.rate, "--rate")
     bound = _positive(args.bound, "--bound")
+    runs = 1 if args.no_passive else 2
+    limits.simulation(sample_count(t_end, rate), 0, runs, name=f"--t-end {t_end:g} at --rate {rate:g}")
+    check_steps(model, p, args.gain, tau, t_end, args.omega)
     verdict = feasibility(model, p, args.gain, tau)
     warn_about_stability("simulate", verdict, model.kernels.GAIN_UNIT, "the response grows; simulating anyway")
     comparison = compare(model, p, args.gain, tau, t_end=t_end, force=args.force, omega=args.omega, rate=rate,

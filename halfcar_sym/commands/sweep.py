@@ -44,9 +44,11 @@ def _imports(fmt: str, distributed: bool) -> None:
 
 def build_config(args: argparse.Namespace):
     """The ``SweepConfig`` the options ask for (the nominal optimum is computed if no ``--gain``)."""
+    from halfcar_sym import limits
     from halfcar_sym.analysis.sampling import DESIGNS, parse_vary
     from halfcar_sym.analysis.sweep import SweepConfig, nominal_optimum
 
+    limits.sweep(args.samples, len(args.vary), "--samples")
     model, p = model_and_params(args)
     specs = parse_vary(args.vary, model, p)
     if (args.gain is None) != (args.delay is None):
