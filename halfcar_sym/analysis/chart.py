@@ -48,6 +48,7 @@ from halfcar_sym.analysis.margin import (
     count_at_zero,
     count_from_events,
     head_events,
+    head_intervals,
     head_steps,
     margin_count_at,
     margin_intervals,
@@ -62,9 +63,10 @@ from halfcar_sym.errors import InputError, ModelError, SizeLimitError
 
 #: Gain columns per compiled call between progress updates.
 BLOCK = 64
-#: The margin trace may take this many times its estimated steps (plus ``TRACE_SLACK``) before it is stopped.
-TRACE_FACTOR = 4.0
-TRACE_SLACK = 100_000
+#: The margin trace may take this many times its estimated steps (plus ``TRACE_SLACK``) before it is stopped:
+#: a backstop for a pathological column; the estimate itself is what the limits check.
+TRACE_FACTOR = 100.0
+TRACE_SLACK = 1_000_000
 
 
 def _pq(model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -87,28 +89,36 @@ def _check(g: float, tau: float, margin: float) -> None:
 
 @njit(cache=True)
 def _plan_margin(P, Q, gains, alpha, tau_max, w_top):
-    """Per gain: estimated head-trace steps and the tail's crossing count up to ``tau_max``."""
+    """Per gain: the head's admissible intervals (padded, with their number), estimated trace steps, and the
+    tail's crossing count up to ``tau_max``."""
     Ps, Qs = shifted(P, Q, alpha)
-    steps = np.zeros(gains.shape[0])
-    tail_total = np.zeros(gains.shape[0])
-    for i in range(gains.shape[0]):
+    n_g = gains.shape[0]
+    intervals = np.zeros((n_g, 2 * Ps.shape[0] + 1, 2))
+    n_iv = np.zeros(n_g, dtype=np.int64)
+    steps = np.zeros(n_g)
+    tail_total = np.zeros(n_g)
+    for i in range(n_g):
         g = gains[i]
         if g == 0.0 or tau_max <= 0.0:
             continue
-        steps[i] = head_steps(Ps, Qs, g, alpha, tau_max, w_top)
+        iv = head_intervals(Ps, Qs, g, alpha, tau_max, w_top)
+        n_iv[i] = iv.shape[0]
+        intervals[i, : iv.shape[0]] = iv
+        steps[i] = head_steps(Ps, Qs, g, alpha, iv)
         tail_total[i] = tail_levels(Ps, Qs, g, alpha, tail_data(Ps, Qs, g, alpha, w_top), tau_max)
-    return steps, tail_total
+    return intervals, n_iv, steps, tail_total
 
 
 def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float, tau_max: float):
-    """``(w_top, steps per gain, tail crossings per gain)``; ``SizeLimitError`` if a count cannot be held."""
+    """``(w_top, intervals, n_intervals, steps, tail crossings)`` per gain; ``SizeLimitError`` if a count
+    cannot be held exactly."""
     if margin * tau_max > 0.5 * 700.0:
         limits.chart_count(math.inf, margin, tau_max)
     w_top = float(tail_start(P, Q, float(margin)))
-    steps, tail_total = _plan_margin(P, Q, gains, float(margin), float(tau_max), w_top)
+    intervals, n_iv, steps, tail_total = _plan_margin(P, Q, gains, float(margin), float(tau_max), w_top)
     if gains.size:
         limits.chart_count(float(tail_total.max()), margin, tau_max)
-    return w_top, steps, tail_total
+    return w_top, intervals, n_iv, steps, tail_total
 
 
 def _budget(steps: float) -> int:
@@ -129,7 +139,7 @@ def unstable_count(model, p: np.ndarray, g: float, tau: float, margin: float = 0
     if margin == 0.0:
         return int(count_at(P, Q, float(g), float(tau)))
     gains = np.array([float(g)])
-    w_top, steps, _ = _margin_plan(P, Q, gains, float(margin), float(tau))
+    w_top, _, _, steps, _ = _margin_plan(P, Q, gains, float(margin), float(tau))
     limits.check_time(f"margin {margin:g} 1/s at gain {g:g}", float(steps[0]) * limits.SECONDS_PER_TRACE_STEP)
     count = int(margin_count_at(P, Q, float(g), float(margin), float(tau), w_top, _budget(steps[0])))
     if count < 0:
@@ -198,7 +208,8 @@ def _margin_column_intervals(P, Q, g, alpha, lo, hi, w_top, max_steps):
     """Stable intervals in ``[lo, hi]`` of one gain with a margin, and the trace's steps (-1: it ran out)."""
     Ps, Qs = shifted(P, Q, alpha)
     n0 = count_at_zero(Ps, Qs, g)
-    taus, _, changes, steps = head_events(Ps, Qs, g, alpha, hi, w_top, max_steps)
+    iv = head_intervals(Ps, Qs, g, alpha, hi, w_top)
+    taus, _, changes, steps = head_events(Ps, Qs, g, alpha, hi, iv, max_steps)
     tail = tail_data(Ps, Qs, g, alpha, w_top)
     return margin_intervals(Ps, Qs, g, alpha, n0, taus, changes, tail, lo, hi), steps
 
@@ -213,9 +224,8 @@ def stable_delay_intervals(
         pp, qq = crossing_polynomials(P, Q)
         rows = _axis_intervals(P, Q, pp, qq, float(g), 0.0, float(tau_max))
         return [(float(a), float(b)) for a, b in rows]
-    w_top = float(tail_start(P, Q, float(margin)))
-    Ps, Qs = shifted(P, Q, float(margin))
-    steps = float(head_steps(Ps, Qs, float(g), float(margin), float(tau_max), w_top)) if g != 0.0 else 0.0
+    w_top, _, _, plan_steps, _ = _margin_plan(P, Q, np.array([float(g)]), float(margin), float(tau_max))
+    steps = float(plan_steps[0])
     limits.check_time(f"margin {margin:g} 1/s at gain {g:g}", steps * limits.SECONDS_PER_TRACE_STEP)
     rows, used = _margin_column_intervals(P, Q, float(g), float(margin), 0.0, float(tau_max), w_top, _budget(steps))
     if used < 0:
@@ -334,7 +344,7 @@ def _axis_column(P, Q, pp, qq, g, delays, counts_row, rows, n_rows):
 
 
 @njit(cache=True)
-def _margin_column(P, Q, Ps, Qs, g, alpha, delays, w_top, max_steps, counts_row, rows, n_rows):
+def _margin_column(P, Q, Ps, Qs, g, alpha, delays, w_top, iv, max_steps, counts_row, rows, n_rows):
     """Margin > 0, one gain: counts at ``delays`` (ascending), merged rows and stable intervals.
 
     Returns ``(n0, events, steps, rows, n_rows, intervals)``; ``steps < 0``: the trace ran out.
@@ -342,7 +352,7 @@ def _margin_column(P, Q, Ps, Qs, g, alpha, delays, w_top, max_steps, counts_row,
     n0 = count_at_zero(Ps, Qs, g)
     nd = delays.shape[0]
     lo, hi = delays[0], delays[nd - 1]
-    taus, ws, chs, steps = head_events(Ps, Qs, g, alpha, hi, w_top, max_steps)
+    taus, ws, chs, steps = head_events(Ps, Qs, g, alpha, hi, iv, max_steps)
     if steps < 0:
         return n0, 0.0, steps, rows, n_rows, np.empty((0, 2))
     tail = tail_data(Ps, Qs, g, alpha, w_top)
@@ -400,13 +410,14 @@ def _axis_block(P, Q, gains, delays, counts, n0, totals, starts, rows, n_rows, i
 
 
 @njit(cache=True)
-def _margin_block(P, Q, gains, delays, alpha, w_top, budgets, counts, n0, totals, starts, rows, n_rows,
-                  iv_starts, ivs, n_ivs):
-    """Margin > 0: a block of gain columns; returns the index of a column whose trace ran out (-1: none)."""
+def _margin_block(P, Q, gains, delays, alpha, w_top, head, n_head, budgets, counts, n0, totals, starts, rows,
+                  n_rows, iv_starts, ivs, n_ivs):
+    """Margin > 0: a block of gain columns (``head``, ``n_head``: their admissible intervals from the plan);
+    returns the index of a column whose trace ran out (-1: none)."""
     Ps, Qs = shifted(P, Q, alpha)
     for i in range(gains.shape[0]):
         base, total, steps, rows, n_rows, found = _margin_column(
-            P, Q, Ps, Qs, gains[i], alpha, delays, w_top, budgets[i], counts[i], rows, n_rows
+            P, Q, Ps, Qs, gains[i], alpha, delays, w_top, head[i, : n_head[i]], budgets[i], counts[i], rows, n_rows
         )
         if steps < 0:
             return i, rows, n_rows, ivs, n_ivs
@@ -544,7 +555,7 @@ def chart(
             row_est, needed = _plan_axis(P, Q, gains, lo, hi, n_d)
             limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * needed.sum() + n_g), 0.0, request)
         else:
-            w_top, steps, tail_total = _margin_plan(P, Q, gains, margin, hi)
+            w_top, head, n_head, steps, tail_total = _margin_plan(P, Q, gains, margin, hi)
             row_est = np.minimum(steps + tail_total, 3.0 * n_d + 1.0)
             limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * np.minimum(steps, n_d).sum() + n_g),
                               float(steps.sum()), request)
@@ -558,8 +569,9 @@ def chart(
                 )
             else:
                 bad, rows, n_rows, ivs, n_ivs = _margin_block(
-                    P, Q, gains[a:b], sorted_delays, margin, w_top, budgets[a:b], counts_sorted[a:b], n0[a:b],
-                    totals[a:b], starts[a : b + 1], rows, n_rows, iv_starts[a : b + 1], ivs, n_ivs,
+                    P, Q, gains[a:b], sorted_delays, margin, w_top, head[a:b], n_head[a:b], budgets[a:b],
+                    counts_sorted[a:b], n0[a:b], totals[a:b], starts[a : b + 1], rows, n_rows,
+                    iv_starts[a : b + 1], ivs, n_ivs,
                 )
                 if bad >= 0:
                     raise _trace_too_long(float(gains[a + bad]), margin, int(budgets[a + bad]))

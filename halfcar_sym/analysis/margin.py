@@ -216,26 +216,26 @@ def _rate(Ps, Qs, g, alpha, w):
 
 
 @njit(cache=True)
-def head_steps(Ps, Qs, g, alpha, tau_max, w_top):
-    """Estimated steps of the head trace (``int |dH/dw|`` bound / ``STEP``, trapezoid on 65 points per interval)."""
-    iv = head_intervals(Ps, Qs, g, alpha, tau_max, w_top)
+def head_steps(Ps, Qs, g, alpha, iv):
+    """Estimated steps of the head trace on the intervals ``iv`` (``int |dH/dw|`` bound / ``STEP``, trapezoid
+    on 9 points per interval)."""
     total = 0.0
     for i in range(iv.shape[0]):
         wa, wb = iv[i, 0], iv[i, 1]
-        h = (wb - wa) / 64.0
+        h = (wb - wa) / 8.0
         acc = 0.0
-        for k in range(65):
+        for k in range(9):
             f = _rate(Ps, Qs, g, alpha, wa + k * h)
             if not math.isfinite(f):
                 f = 0.0  # a pole of d log R sits exactly on a sample: the trace halves its step there
-            acc += f if 0 < k < 64 else 0.5 * f
+            acc += f if 0 < k < 8 else 0.5 * f
         total += acc * h / STEP + 1.0
     return total
 
 
 @njit(cache=True)
-def head_events(Ps, Qs, g, alpha, tau_max, w_top, max_steps):
-    """Crossing events ``(tau, w, change)`` with ``w <= w_top`` and ``tau <= tau_max``, sorted by delay.
+def head_events(Ps, Qs, g, alpha, tau_max, iv, max_steps):
+    """Crossing events ``(tau, w, change)`` with ``w`` in the intervals ``iv`` (``head_intervals``), by delay.
 
     ``change`` is +-2 for a pair, +-1 for the real root at ``w = 0``.  The last value is the
     number of trace steps taken, or -1 if the trace would exceed ``max_steps`` (events then partial).
@@ -257,7 +257,6 @@ def head_events(Ps, Qs, g, alpha, tau_max, w_top, max_steps):
                 ch = _direction(Ps, Qs, g, 0.0, t, alpha)
                 if ch != 0:
                     buf_t, buf_w, buf_c, n = _push(buf_t, buf_w, buf_c, n, t, 0.0, ch)
-    iv = head_intervals(Ps, Qs, g, alpha, tau_max, w_top)
     for i in range(iv.shape[0]):
         wa, wb = iv[i, 0], iv[i, 1]
         w = wa
@@ -489,7 +488,8 @@ def margin_count_at(P, Q, g, alpha, tau, w_top, max_steps):
     n0 = count_at_zero(Ps, Qs, g)
     if g == 0.0 or tau <= 0.0:
         return n0
-    taus, _, changes, steps = head_events(Ps, Qs, g, alpha, tau, w_top, max_steps)
+    iv = head_intervals(Ps, Qs, g, alpha, tau, w_top)
+    taus, _, changes, steps = head_events(Ps, Qs, g, alpha, tau, iv, max_steps)
     if steps < 0:
         return -1
     tail = tail_data(Ps, Qs, g, alpha, w_top)
