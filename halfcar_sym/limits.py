@@ -97,8 +97,8 @@ def chart_count(count: float, margin: float, tau: float) -> None:
     if count >= MAX_COUNT:
         about = f"about {count:.3g}" if count < float("inf") else f"e^{margin * tau / 2:.4g} or so"
         raise SizeLimitError(
-            f"margin {margin:g} 1/s up to delay {tau:g} s: {about} roots with Re s >= -{margin:g}, beyond the "
-            f"{MAX_COUNT:.3g} a count holds exactly; use a shorter delay window or a smaller margin"
+            f"margin {margin:g} 1/s up to delay {tau:g} s: {about} roots with Re s >= -{margin:g}, and a count "
+            f"holds at most {MAX_COUNT:.3g} exactly; use a shorter delay window or a smaller margin"
         )
 
 
