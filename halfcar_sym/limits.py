@@ -27,8 +27,9 @@ CHART_BYTES_PER_CELL = 150
 CHART_BYTES_PER_ROW = 350
 #: Margin charts: seconds per step of the crossing trace below the tail frequency.
 SECONDS_PER_TRACE_STEP = 3.0e-7
-#: Counts are held exactly up to this (larger ones only arise with a margin and a long delay window).
-MAX_COUNT = 2**53
+#: Counts are held exactly up to this: the tail's level count comes from a float ``H`` whose rounding
+#: (1e-15 relative) stays far below a level's 2 pi (larger counts only arise with a margin and a long window).
+MAX_COUNT = 1e12
 #: ``halfcar simulate``: bytes per stored sample of one run (every output and state, the CSV), seconds per RK4 step.
 SIMULATION_BYTES_PER_SAMPLE = 350
 SIMULATION_SECONDS_PER_STEP = 3.0e-7

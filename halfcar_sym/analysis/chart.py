@@ -117,7 +117,7 @@ def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float,
     w_top = float(tail_start(P, Q, float(margin)))
     intervals, n_iv, steps, tail_total = _plan_margin(P, Q, gains, float(margin), float(tau_max), w_top)
     if gains.size:
-        limits.chart_count(float(tail_total.max()), margin, tau_max)
+        limits.chart_count(2.0 * float(tail_total.max()), margin, tau_max)
     return w_top, intervals, n_iv, steps, tail_total
 
 

@@ -59,8 +59,6 @@ TWO_PI = 2.0 * math.pi
 STEP = 0.25
 #: Largest ``2 alpha tau`` for which ``e^{2 alpha tau}`` is formed (beyond it: infinite).
 EXP_TOP = 700.0
-#: Counts are held exactly only below this (the tail's level count is a float).
-MAX_COUNT = 2.0**53
 #: Fields of the tail record: start frequency, its delay, level offset k_0, arg R and R there.
 TAIL_W, TAIL_TAU, TAIL_K, TAIL_ARG, TAIL_RE, TAIL_IM = range(6)
 
@@ -365,7 +363,7 @@ def _tail_h(Ps, Qs, g, alpha, tail, w):
 
 @njit(cache=True)
 def tail_levels(Ps, Qs, g, alpha, tail, tau):
-    """How many tail crossings have delay ``<= tau`` (s), as a float (exact below ``MAX_COUNT``)."""
+    """How many tail crossings have delay ``<= tau`` (s), as a float (exact below ``limits.MAX_COUNT``)."""
     if g == 0.0 or tau < tail[TAIL_TAU]:
         return 0.0
     w = _log_ratio_root(Ps, Qs, g, tail[TAIL_W], alpha * tau)
