@@ -44,6 +44,7 @@ from halfcar_sym.analysis.crossing import (
     interval_horizon,
 )
 from halfcar_sym.analysis.margin import (
+    EXP_TOP,
     TAIL_TAU,
     count_at_zero,
     count_from_events,
@@ -112,7 +113,7 @@ def _plan_margin(P, Q, gains, alpha, tau_max, w_top):
 def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float, tau_max: float):
     """``(w_top, intervals, n_intervals, steps, tail crossings)`` per gain; ``SizeLimitError`` if a count
     cannot be held exactly."""
-    if margin * tau_max > 0.5 * 700.0:
+    if 2.0 * margin * tau_max > EXP_TOP:  # e^{alpha tau} beyond a float: the count is astronomic
         limits.chart_count(math.inf, margin, tau_max)
     w_top = float(tail_start(P, Q, float(margin)))
     intervals, n_iv, steps, tail_total = _plan_margin(P, Q, gains, float(margin), float(tau_max), w_top)
