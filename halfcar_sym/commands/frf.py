@@ -12,6 +12,7 @@ import argparse
 
 import numpy as np
 
+from halfcar_sym import limits
 from halfcar_sym.analysis.feasibility import Feasibility, feasibility
 from halfcar_sym.analysis.frf import (
     DEFAULT_BAND_HZ,
@@ -90,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
     model, p = model_and_params(args)
     tau = check_delay(args.delay)
     weights = check_weights(tuple(args.weights))
+    limits.frf_points(args.points, "--points")
     f = frequency_grid(tuple(args.band), args.points)
     check_output_folder(args.out, "frf")
     closed = frequency_response(model, p, args.gain, tau, f)

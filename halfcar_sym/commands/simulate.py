@@ -14,6 +14,7 @@ import sys
 
 import numpy as np
 
+from halfcar_sym import limits
 from halfcar_sym.analysis.feasibility import feasibility
 from halfcar_sym.analysis.simulate import (
     DEFAULT_BOUND,
@@ -22,7 +23,9 @@ from halfcar_sym.analysis.simulate import (
     OMEGA,
     T_END,
     Comparison,
+    check_steps,
     compare,
+    sample_count,
     table_rows,
 )
 from halfcar_sym.commands.common import (
@@ -89,6 +92,9 @@ def run(args: argparse.Namespace) -> int:
     rate = _positive(args.rate, "--rate")
     bound = _positive(args.bound, "--bound")
     check_output_folder(args.out, "simulate")
+    runs = 1 if args.no_passive else 2
+    limits.simulation(sample_count(t_end, rate), 0, runs, name=f"--t-end {t_end:g} at --rate {rate:g}")
+    check_steps(model, p, args.gain, tau, t_end, args.omega)
     verdict = feasibility(model, p, args.gain, tau)
     warn_about_stability("simulate", verdict, model.kernels.GAIN_UNIT, "the response grows; simulating anyway")
     comparison = compare(model, p, args.gain, tau, t_end=t_end, force=args.force, omega=args.omega, rate=rate,
