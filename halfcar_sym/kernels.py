@@ -17,10 +17,9 @@ import numpy as np
 from halfcar_sym.errors import ModelError
 from halfcar_sym.generated import MODELS
 from halfcar_sym.params import ParameterError, build_vector
+from halfcar_sym.ranges import check_range
 
 DEFAULT_MODEL = "halfcar"
-
-
 
 
 @dataclass(frozen=True)
@@ -51,11 +50,17 @@ class Model:
             raise ModelError(f"model {self.name} has no output {name!r} (has: {known})") from None
 
     def parameters(self, overrides: Mapping[str, float] | None = None, **kwargs: float) -> np.ndarray:
-        """Validated float64 parameter array: defaults with ``overrides`` applied."""
+        """Validated float64 parameter array: defaults with ``overrides`` applied.
+
+        Besides each parameter's constraint, the set as a whole must keep the
+        characteristic coefficients in float64 range (``halfcar_sym.ranges``).
+        """
         values = dict(overrides or {})
         values.update(kwargs)
         k = self.kernels
-        return build_vector(k.PARAM_NAMES, k.PARAM_DEFAULTS, k.PARAM_CONSTRAINTS, k.PARAM_UNITS, values)
+        p = build_vector(k.PARAM_NAMES, k.PARAM_DEFAULTS, k.PARAM_CONSTRAINTS, k.PARAM_UNITS, values)
+        check_range(k.PARAM_NAMES, p, self.defaults, k.char_coeffs)
+        return p
 
     def as_dict(self, p: np.ndarray) -> dict[str, float]:
         """``{name: value}`` of a parameter array."""

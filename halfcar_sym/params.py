@@ -45,27 +45,71 @@ def parse_assignments(items: list[str] | None) -> dict[str, float]:
     values: dict[str, float] = {}
     for item in items or []:
         name, sep, text = item.partition("=")
-        if not sep or not name.strip():
+        name = name.strip()
+        if not sep or not name:
             raise ParameterError(f"--param {item!r}: expected NAME=VALUE")
-        values[name.strip()] = parse_number(text.strip(), f"parameter {name.strip()}")
+        if name in values:
+            raise ParameterError(f"--param {name} given twice")
+        values[name] = parse_number(text.strip(), f"parameter {name}")
     return values
 
 
-def load_toml(path: str | Path) -> dict[str, float]:
-    """Parameters from a TOML file: top-level ``name = value`` keys or a ``[params]`` table."""
+def _toml_value(path: Path, key: str, value: object) -> float:
+    """One parameter value from a TOML file: an integer or float, finite (``true`` is not a number)."""
+    where = f"parameter file {path}: {key}"
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        shown = repr(value) if isinstance(value, str) else str(value).lower() if isinstance(value, bool) else value
+        raise ParameterError(f"{where} = {shown} is not a number")
+    try:
+        number = float(value)
+    except OverflowError:  # a TOML integer beyond the float range
+        digits = len(str(abs(value)))
+        raise ParameterError(f"{where}: an integer of {digits} digits is beyond the float range") from None
+    if not math.isfinite(number):
+        raise ParameterError(f"{where} = {number!r} is not finite")
+    return number
+
+
+def load_toml(path: str | Path, names: tuple[str, ...] | None = None) -> dict[str, float]:
+    """Parameters from a TOML file: either top-level ``name = value`` keys or one ``[params]`` table.
+
+    A file that mixes the two, holds any other table, or names a parameter
+    not in ``names`` (when given) is refused, so that nothing in it is
+    silently ignored.  Values must be TOML integers or floats.
+    """
+    path = Path(path)
     try:
         with open(path, "rb") as handle:
             data = tomllib.load(handle)
     except OSError as exc:
-        raise ParameterError(f"--params {path}: {exc.strerror or exc}") from None
+        raise ParameterError(f"parameter file {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ParameterError(f"parameter file {path}: not valid TOML (not UTF-8 text)") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"--params {path}: not valid TOML ({exc})") from None
-    table = data.get("params", data) if isinstance(data.get("params"), dict) else data
+        raise ParameterError(f"parameter file {path}: not valid TOML ({exc})") from None
+    if "params" in data:
+        table = data["params"]
+        if not isinstance(table, dict):
+            raise ParameterError(f"parameter file {path}: params must be a table ([params]), not a value")
+        others = [key for key in data if key != "params"]
+        if others:
+            raise ParameterError(
+                f"parameter file {path}: key {others[0]!r} is outside the [params] table; "
+                "put every parameter either at the top level or in [params], not both"
+            )
+        prefix = "params."
+    else:
+        table, prefix = data, ""
     values = {}
-    for name, value in table.items():
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ParameterError(f"--params {path}: parameter {name} = {value!r} is not a number")
-        values[name] = parse_number(str(value), f"parameter {name}")
+    for key, value in table.items():
+        if isinstance(value, dict):
+            raise ParameterError(
+                f"parameter file {path}: {prefix}{key} is a table; expected NAME = number "
+                "(at the top level or in one [params] table)"
+            )
+        if names is not None and key not in names:
+            raise ParameterError(f"parameter file {path}: unknown parameter {prefix}{key} (known: {', '.join(names)})")
+        values[key] = _toml_value(path, prefix + key, value)
     return values
 
 

@@ -14,6 +14,13 @@ is stable exactly where ``a_0 > 0`` and ``D_1, ..., D_{n-1} > 0`` and ``a_n > 0`
 rounding: every real root of every condition is isolated and each piece
 between them is tested at an interior point.  Numeric polynomial arithmetic
 only (numpy), in a scaled gain ``u = g / g_scale``; no SymPy at run time.
+
+``g_scale`` is the power of two nearest the median of ``|P_i / Q_i|`` (the gain at
+which the two parts of a coefficient are alike), so scaling is exact and one
+atypical coefficient (``ke -> 0`` makes ``P(0)`` tiny) cannot throw the others
+out of balance.  Arithmetic that overflows float64 (parameters far out of range)
+raises ``InputError`` (``ParameterError`` naming the parameters from
+``routh_analysis``) instead of giving ``nan``.
 """
 
 from __future__ import annotations
@@ -25,7 +32,8 @@ import numpy as np
 from numpy.polynomial import polynomial as npoly
 
 from halfcar_sym.analysis.polynomials import real_roots, root_bound
-from halfcar_sym.errors import ComputationError, ModelError
+from halfcar_sym.errors import ComputationError, InputError, ModelError
+from halfcar_sym.ranges import range_error
 
 #: Coefficients below this times the largest (per polynomial) are rounding noise.
 NOISE = 1e-12
@@ -61,6 +69,58 @@ class RouthResult:
     intervals: list[tuple[float | None, float | None]]
     ends: list[tuple[IntervalEnd | None, IntervalEnd | None]]
     degenerate: str | None  # a first-column numerator vanishing for every g, if any
+
+
+class RouthOverflow(InputError):
+    """The Routh array of these coefficients overflows float64."""
+
+
+def gain_exponent(P: np.ndarray, Q: np.ndarray) -> int:
+    """``m`` with ``2^m`` nearest the median of ``|P_i / Q_i|`` over the aligned coefficients where both are non-zero.
+
+    ``0`` if there is no such pair.  A power of two makes ``u = g / 2^m`` exact.
+    """
+    qa = np.zeros(P.size)
+    qa[P.size - Q.size :] = Q
+    both = (P != 0) & (qa != 0)
+    if not np.any(both):
+        return 0
+    logs = np.log2(np.abs(P[both])) - np.log2(np.abs(qa[both]))
+    return int(np.round(np.median(logs)))
+
+
+def balance_exponents(P: np.ndarray) -> tuple[int, int]:
+    """``(c, t)``: scaling coefficient ``i`` of ``P`` by ``2^(c + t (n - i))`` makes them of one size.
+
+    ``t`` is the rounded least-squares slope of ``log2 |P_i|`` against the power ``n - i``
+    (a frequency scaling ``s = 2^-t s'``), ``c`` a common factor.  Neither changes
+    which gains are stable, and powers of two change no rounding.
+    """
+    n = P.size - 1
+    power = n - np.arange(n + 1)
+    nz = P != 0
+    x, y = power[nz].astype(float), np.log2(np.abs(P[nz]))
+    t = int(-np.round(np.polyfit(x, y, 1)[0])) if np.ptp(x) > 0 else 0
+    c = int(-np.round(np.mean(y + t * x)))
+    return c, t
+
+
+def entry_exponents(n: int, n_rows: int) -> list[list[tuple[int, int]]]:
+    """``(a, b)`` per fraction-free entry ``R_k[j]``: it scales by ``2^(a c + b t)``.
+
+    That is when ``P_i`` and ``Q_i`` scale by ``2^(c + t (n - i))``.
+
+    Row 0 holds ``a_{2j}`` (``(1, n - 2j)``), row 1 ``a_{2j+1}``; row ``k`` multiplies
+    entries of rows ``k-1`` and ``k-2`` and divides by ``R_{k-3}[0]`` (from ``k = 4``).
+    """
+    width = n // 2 + 1
+    rows = [[(1, n - 2 * j) for j in range(width + 1)], [(1, n - 1 - 2 * j) for j in range(width + 1)]]
+    for k in range(2, n_rows):
+        a1, b1 = rows[k - 1][0]
+        div = rows[k - 3][0] if k >= 4 else (0, 0)
+        rows.append([(a1 + rows[k - 2][j + 1][0] - div[0], b1 + rows[k - 2][j + 1][1] - div[1]) for j in range(width)]
+                    + [(0, 0)])
+    return [row[:width] for row in rows[:n_rows]]
 
 
 def _trim(c: np.ndarray) -> np.ndarray:
@@ -132,6 +192,8 @@ def _real_roots_ascending(c: np.ndarray) -> np.ndarray:
     c = _trim(c)
     if c.size < 2:
         return np.empty(0)
+    if c.size == 2:  # a linear condition: its root exactly rounded (a0 and a_n)
+        return np.array([-c[0] / c[1] + 0.0])
     desc = c[::-1].copy()
     bound = root_bound(desc) * 1.0000001 + 1e-300
     roots, _ = real_roots(desc, -bound, bound)
@@ -140,35 +202,66 @@ def _real_roots_ascending(c: np.ndarray) -> np.ndarray:
 
 def routh_analysis(model, p: np.ndarray) -> RouthResult:
     """The Routh array of the model's ``P + g Q`` with ``g`` symbolic, and the exact intervals of stable ``g``."""
-    P, Q = model.kernels.char_coeffs(p)
-    return routh_from_coefficients(P, Q)
+    try:
+        return routh_from_coefficients(*model.kernels.char_coeffs(p))
+    except RouthOverflow as exc:
+
+        def fails(q: np.ndarray) -> bool:
+            try:
+                routh_from_coefficients(*model.kernels.char_coeffs(q))
+            except RouthOverflow:
+                return True
+            return False
+
+        raise range_error(model.param_names, p, model.defaults, str(exc), fails) from None
 
 
 def routh_from_coefficients(P: np.ndarray, Q: np.ndarray) -> RouthResult:
-    """Routh analysis of ``P(s) + g Q(s)`` (coefficients highest degree first, ``P[0] != 0``)."""
+    """Routh analysis of ``P(s) + g Q(s)`` (coefficients highest degree first, ``P[0] != 0``).
+
+    ``RouthOverflow`` if the array's products overflow float64.
+    """
     P = np.asarray(P, dtype=float)
     Q = np.asarray(Q, dtype=float)
     if Q.size > P.size:
         raise ModelError("deg Q > deg P: not a retarded system")
+    if not (np.all(np.isfinite(P)) and np.all(np.isfinite(Q))):
+        raise RouthOverflow("the characteristic coefficients are not finite")
+    try:
+        with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
+            return _routh(P, Q)
+    except FloatingPointError:
+        raise RouthOverflow("the Routh array's entries exceed the float64 range") from None
+
+
+def _routh(P: np.ndarray, Q: np.ndarray) -> RouthResult:
+    """The analysis on balanced coefficients (exact powers of two), reported in the original scale."""
     n = P.size - 1
-    g_scale = abs(P[-1] / Q[-1]) if Q[-1] != 0 and P[-1] != 0 else 1.0
-    rows, degenerate = routh_rows(P, Q, g_scale)
-
-    def to_g(c: np.ndarray) -> np.ndarray:
-        return c / g_scale ** np.arange(c.size)
-
-    numerators = [[to_g(c) for c in row] for row in rows]
-    denominators = [np.ones(1), np.ones(1)] + [to_g(rows[k - 1][0]) for k in range(2, len(rows))]
-    # conditions in u: a0 > 0, D_1..D_{n-1} > 0, a_n > 0
+    m = gain_exponent(P, Q)
+    g_scale = float(np.ldexp(1.0, m))
+    c, t = balance_exponents(P)
     qa = np.zeros(n + 1)
     qa[n + 1 - Q.size :] = Q
-    conds_u = [("a0", "leading coefficient P_0 + g Q_0", _trim(np.array([P[0], g_scale * qa[0]])))]
+    shift = c + t * (n - np.arange(n + 1))
+    Pb, qb = np.ldexp(P, shift), np.ldexp(qa, shift)
+    rows, degenerate = routh_rows(Pb, qb[n + 1 - Q.size :], g_scale)
+    exps = entry_exponents(n, len(rows))
+
+    def to_g(poly: np.ndarray, exponent: tuple[int, int]) -> np.ndarray:
+        """A balanced polynomial in ``u`` as the original one in ``g``."""
+        return np.ldexp(poly, -m * np.arange(poly.size) - (exponent[0] * c + exponent[1] * t))
+
+    numerators = [[to_g(poly, exps[k][j]) for j, poly in enumerate(row)] for k, row in enumerate(rows)]
+    denominators = [np.ones(1), np.ones(1)] + [to_g(rows[k - 1][0], exps[k - 1][0]) for k in range(2, len(rows))]
+    # conditions in u (balanced): a0 > 0, D_1..D_{n-1} > 0, a_n > 0
+    conds_u = [("a0", "leading coefficient P_0 + g Q_0", _trim(np.array([Pb[0], g_scale * qb[0]])), exps[0][0])]
     for k in range(1, min(n, len(rows))):
         meaning = "Hurwitz determinant: zero when a root pair is at s = +-i w" if k == n - 1 else "Hurwitz determinant"
-        conds_u.append((f"D{k}", meaning, rows[k][0]))
-    constant = _trim(np.array([P[-1], g_scale * qa[-1]]))
-    conds_u.append((f"a{n}", "constant term P(0) + g Q(0): zero when s = 0 is a root", constant))
-    conditions = [RouthCondition(name, meaning, to_g(c)) for name, meaning, c in conds_u]
+        conds_u.append((f"D{k}", meaning, rows[k][0], exps[k][0]))
+    constant = _trim(np.array([Pb[-1], g_scale * qb[-1]]))
+    conds_u.append((f"a{n}", "constant term P(0) + g Q(0): zero when s = 0 is a root", constant, (1, 0)))
+    conditions = [RouthCondition(name, meaning, to_g(poly, e)) for name, meaning, poly, e in conds_u]
+    conds_u = [(name, meaning, poly) for name, meaning, poly, _ in conds_u]
     if degenerate is not None:
         return RouthResult(n, numerators, denominators, conditions, [], [], degenerate)
     breaks = np.unique(np.concatenate([_real_roots_ascending(c) for _, _, c in conds_u] + [np.empty(0)]))

@@ -59,7 +59,7 @@ def model_and_params(args: argparse.Namespace) -> tuple[Model, np.ndarray]:
     model = load_model(args.model)
     values: dict[str, float] = {}
     if args.params:
-        values.update(load_toml(args.params))
+        values.update(load_toml(args.params, model.param_names))
     values.update(parse_assignments(args.param))
     return model, model.parameters(values)
 

@@ -8,15 +8,50 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
+from dataclasses import dataclass
 
+from halfcar_sym.errors import HalfcarError, ModelError
 from halfcar_sym.models.base import Model
 
 
-def definitions() -> list[Model]:
+@dataclass(frozen=True)
+class Definition:
+    """A built model definition and the file it came from (``halfcar_sym/models/<module>.py``)."""
+
+    source: str
+    model: Model
+
+
+def build_definition(module_name: str, source: str) -> Definition | None:
+    """Import ``module_name`` and call its ``build()``; ``None`` if it has none.
+
+    Any failure (a syntax error, an exception in ``build``) becomes one-line ``ModelError``.
+    """
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as exc:  # a user's definition module: report, do not trace back
+        raise ModelError(f"{source}: cannot import the definition ({type(exc).__name__}: {exc})") from None
+    if not hasattr(module, "build"):
+        return None
+    try:
+        model = module.build()
+    except HalfcarError as exc:
+        raise ModelError(f"{source}: {exc}") from None
+    except Exception as exc:  # a user's build(): one line naming the file
+        raise ModelError(f"{source}: build() failed ({type(exc).__name__}: {exc})") from None
+    return Definition(source, model)
+
+
+def find_definitions() -> list[Definition]:
     """Build every model definition in this package, sorted by module name."""
     found = []
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        if hasattr(module, "build"):
-            found.append(module.build())
+        definition = build_definition(f"{__name__}.{info.name}", f"halfcar_sym/models/{info.name}.py")
+        if definition is not None:
+            found.append(definition)
     return found
+
+
+def definitions() -> list[Model]:
+    """Every model definition in this package, sorted by module name."""
+    return [d.model for d in find_definitions()]
