@@ -77,6 +77,8 @@ def load_toml(path: str | Path, names: tuple[str, ...] | None = None) -> dict[st
     not in ``names`` (when given) is refused, so that nothing in it is
     silently ignored.  Values must be TOML integers or floats.
     """
+    if not str(path):
+        raise ParameterError("parameter file: no file name given")
     path = Path(path)
     try:
         with open(path, "rb") as handle:

@@ -230,3 +230,17 @@ def _halfcar():
     from halfcar_sym import load_model
 
     return load_model("halfcar")
+
+
+def test_gain_whose_crossing_polynomial_overflows_is_refused(halfcar):
+    """g^2 |Q(i w)|^2 at g = 1e150 is about 1e319: refused, not a chart of wrong counts."""
+    from halfcar_sym.errors import InputError
+
+    p = halfcar.parameters()
+    _, Q = halfcar.kernels.char_coeffs(p)
+    assert 1e300 * float(Q[-1]) ** 2 > np.finfo(float).max  # the constant term of g^2 |Q|^2 alone
+    delays = np.array([0.0, 0.1])
+    with pytest.raises(InputError, match=r"gain 1e\+150: the crossing polynomial"):
+        chart(halfcar, p, np.array([-1e150, 1e150]), delays)
+    with pytest.raises(InputError, match="overflows"):
+        unstable_count(halfcar, p, 1e200, 0.05)

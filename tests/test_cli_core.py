@@ -69,6 +69,10 @@ def test_models_json():
         (["--param", "ke"], "NAME=VALUE"),
         (["--model", "truck"], "unknown model"),
         (["--params", "missing.toml"], "missing.toml"),
+        (["--params", ""], "no file name given"),
+        (["--param", "ke=1", "--param", "ke=2"], "ke given twice"),
+        (["--param", "ke=1e300"], "parameter ke = 1e+300 out of range"),
+        (["--param", "me=1e-300"], "parameter me = 1e-300 out of range"),
         (["--bogus-option"], "unrecognized arguments"),
     ],
 )

@@ -181,3 +181,262 @@ def test_kernels_agree_with_jit_disabled():
         res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
         runs.append(np.array(eval(res.stdout)))
     np.testing.assert_allclose(runs[0], runs[1], rtol=1e-13, atol=0)
+
+
+# ----------------------------------------------------------------------------------------------
+# Validation of definitions: one line naming the model, the item and the problem
+
+
+def _quarter_car(**change):
+    """A 2-DOF quarter car (sprung x_s, unsprung x_u), with fields of the definition replaced by ``change``."""
+    import dataclasses
+
+    from halfcar_sym.models.base import Excitation, Feedback, LagrangianModel, Output, coordinate, parameter
+
+    xs, xu = coordinate("x_s", "m", "sprung mass"), coordinate("x_u", "m", "unsprung mass")
+    ms, mu = parameter("ms", "kg", 300.0, "> 0", "sprung"), parameter("mu", "kg", 40.0, "> 0", "unsprung")
+    ks, kt = parameter("ks", "N/m", 2e4, ">= 0", "spring"), parameter("kt", "N/m", 2e5, ">= 0", "tyre")
+    cs = parameter("cs", "N s/m", 1500.0, ">= 0", "damper")
+    s_, u_, sd, ud = xs.symbol, xu.symbol, xs.velocity, xu.velocity
+    half = sp.Rational(1, 2)
+    model = LagrangianModel(
+        name="quarter-car",
+        description="2-DOF quarter car",
+        coordinates=(xs, xu),
+        kinetic=half * (ms.symbol * sd**2 + mu.symbol * ud**2),
+        potential=half * (ks.symbol * (s_ - u_) ** 2 + kt.symbol * u_**2),
+        dissipation=half * cs.symbol * (sd - ud) ** 2,
+        excitation=Excitation("f", "N", u_, "force on the wheel"),
+        feedback=Feedback(s_, s_ - u_, "N/m", "f = g x_s(t - tau)"),
+        outputs=(Output("body", "m", s_, 0, "body"), Output("body_acc", "m/s^2", s_, 2, "body acceleration")),
+        parameters=(ms, mu, ks, kt, cs),
+    )
+    symbols = {str(x): x for x in (s_, u_, sd, ud, ms.symbol, mu.symbol, ks.symbol, kt.symbol, cs.symbol)}
+    fields = {k: (v(symbols, model) if callable(v) else v) for k, v in change.items()}
+    return dataclasses.replace(model, **fields)
+
+
+def _validation_error(model) -> str:
+    from halfcar_sym.errors import ModelError
+    from halfcar_sym.symbolic.validate import validate
+
+    with pytest.raises(ModelError) as info:
+        validate(model)
+    message = str(info.value)
+    assert "\n" not in message and "Traceback" not in message
+    return message
+
+
+def test_valid_quarter_car_passes():
+    from halfcar_sym.symbolic.validate import validate
+
+    validate(_quarter_car())
+
+
+@pytest.mark.parametrize(
+    ("change", "needles"),
+    [
+        (  # the issue's case: feedback on a velocity once gave Q = 0 and "|g| < inf"
+            {"feedback": lambda s, m: m.feedback.__class__(s["x_s_dot"], s["x_s"], "N s/m", "velocity")},
+            ["feedback signal", "x_s_dot", "velocity feedback is not supported"],
+        ),
+        (
+            {"feedback": lambda s, m: m.feedback.__class__(s["ks"], s["x_s"], "N/m", "a parameter")},
+            ["feedback signal", "does not involve any coordinate"],
+        ),
+        (
+            {"feedback": lambda s, m: m.feedback.__class__(s["x_s"] ** 2, s["x_s"], "N/m", "square")},
+            ["feedback signal", "not a linear expression"],
+        ),
+        (
+            {"outputs": lambda s, m: (m.outputs[0], m.outputs[0])},
+            ["output body", "already used"],
+        ),
+        (
+            {"outputs": lambda s, m: (m.outputs[0].__class__("body travel", "m", s["x_s"], 0, "d"),)},
+            ["output 'body travel'", "identifier"],
+        ),
+        (
+            {"outputs": lambda s, m: (m.outputs[0].__class__("v", "m/s", s["x_s_dot"], 0, "d"),)},
+            ["output v", "velocity x_s_dot", "order 1"],
+        ),
+        ({"outputs": ()}, ["outputs", "at least one"]),
+        (
+            {"parameters": lambda s, m: m.parameters + (m.parameters[0],)},
+            ["parameter ms", "already used"],
+        ),
+        (
+            {"coordinates": lambda s, m: (m.coordinates[0], m.coordinates[0])},
+            ["coordinate x_s", "already used"],
+        ),
+        (  # the issue's case: a coordinate with no mass once ended in SymPy's "Matrix det == 0"
+            {"kinetic": lambda s, m: sp.Rational(1, 2) * s["ms"] * s["x_s_dot"] ** 2},
+            ["coordinate x_u", "has no mass", "x_u_dot"],
+        ),
+        (
+            {"kinetic": lambda s, m: sp.Rational(1, 2) * s["ms"] * (s["x_s_dot"] + s["x_u_dot"]) ** 2},
+            ["mass matrix", "singular", "x_s, x_u"],
+        ),
+        (
+            {"potential": lambda s, m: m.potential + s["ms"] * 9.81 * s["x_s"]},
+            ["potential energy", "not a quadratic form"],
+        ),
+        (
+            {"kinetic": lambda s, m: m.kinetic + s["x_s"] * s["x_s_dot"] ** 2},
+            ["kinetic energy", "depends on x_s"],
+        ),
+        (
+            {"dissipation": lambda s, m: m.dissipation + sp.Symbol("c_extra", real=True) * s["x_s_dot"] ** 2},
+            ["dissipation", "c_extra", "neither a parameter nor a coordinate"],
+        ),
+        ({"name": "quarter car"}, ["model name 'quarter car'", "no spaces"]),
+        ({"name": "class"}, ["model name 'class'", "keyword"]),
+        (
+            {"excitation": lambda s, m: m.excitation.__class__("f", "N", s["ks"], "nowhere")},
+            ["excitation acts_along", "does not involve any coordinate"],
+        ),
+    ],
+)
+def test_definition_mistakes_are_one_line(change, needles):
+    message = _validation_error(_quarter_car(**change))
+    for needle in needles:
+        assert needle in message, message
+    assert message.startswith("model name") or "model 'quarter-car'" in message or "model 'class'" in message
+
+
+def test_reserved_parameter_name():
+    from halfcar_sym.models.base import parameter
+
+    g = parameter("g", "m/s^2", 9.81, "> 0", "gravity")  # the gain's own symbol: would mix with the gain
+    message = _validation_error(_quarter_car(parameters=lambda s, m: m.parameters + (g,)))
+    assert "parameter g" in message and "reserved" in message
+
+
+def test_default_breaking_its_constraint_is_caught_at_definition():
+    from halfcar_sym.errors import ModelError
+    from halfcar_sym.models.base import parameter
+
+    with pytest.raises(ModelError, match=r"parameter k: the default -1 breaks its constraint k >= 0"):
+        parameter("k", "N/m", -1.0, ">= 0", "stiffness")
+    with pytest.raises(ModelError, match="not a finite number"):
+        parameter("k", "N/m", float("nan"), ">= 0", "stiffness")
+
+
+def test_feedback_that_does_not_enter_det_is_refused():
+    """Sensing and acting on a mode the equations decouple from: Q = 0 at the defaults."""
+    from halfcar_sym.models.base import Feedback
+
+    def decoupled(s, m):
+        return sp.Rational(1, 2) * (s["ms"] * s["x_s_dot"] ** 2 + s["mu"] * s["x_u_dot"] ** 2)
+
+    model = _quarter_car(
+        kinetic=decoupled,
+        potential=lambda s, m: sp.Rational(1, 2) * (s["ks"] * s["x_s"] ** 2 + s["kt"] * s["x_u"] ** 2),
+        dissipation=lambda s, m: sp.Rational(1, 2) * s["cs"] * s["x_s_dot"] ** 2,
+        feedback=lambda s, m: Feedback(s["x_u"], s["x_s"], "N/m", "x_u sensed, force on x_s"),
+    )
+    # A = diag(ms s^2 + cs s + ks, mu s^2 + kt) + E Kd with Kd's only entry at (x_s, x_u):
+    # det A = (ms s^2 + cs s + ks)(mu s^2 + kt), no E term.
+    message = _validation_error(model)
+    assert "feedback" in message and "Q = 0" in message
+
+
+def _definitions(*models):
+    from halfcar_sym.models import Definition
+
+    return [Definition(f"defs/{m.name.replace('-', '_')}.py", m) for m in models]
+
+
+def test_clash_with_shipped_model_writes_nothing(tmp_path):
+    """A definition named like a shipped model once overwrote its kernels."""
+    from halfcar_sym.codegen.writer import write_all
+    from halfcar_sym.errors import ModelError
+    from halfcar_sym.models import find_definitions
+
+    shipped = find_definitions()
+    impostor = _definitions(_quarter_car(name="halfcar"))
+    with pytest.raises(ModelError, match=r"model 'halfcar' is defined twice: in halfcar_sym/models/halfcar.py and"):
+        write_all(tmp_path / "out", shipped + impostor)
+    assert not (tmp_path / "out").exists()
+
+
+def test_module_file_collision(tmp_path):
+    from halfcar_sym.codegen.writer import write_all
+    from halfcar_sym.errors import ModelError
+
+    pair = _definitions(_quarter_car(name="quarter-car"), _quarter_car(name="quarter_car"))
+    with pytest.raises(ModelError, match=r"would both be written to quarter_car.py"):
+        write_all(tmp_path / "out", pair)
+
+
+def test_removed_model_loses_its_generated_file(tmp_path):
+    """Generation removes the modules it wrote for models no longer defined; other files stay."""
+    from halfcar_sym.codegen.writer import is_generated_module, write_all
+
+    out = tmp_path / "out"
+    first = write_all(out, _definitions(_quarter_car()))
+    module = out / "quarter_car.py"
+    assert module in first.written and is_generated_module(module)
+    (out / "notes.py").write_text('"""Hand-written notes."""\n')
+    again = write_all(out, _definitions(_quarter_car()))
+    assert again.written == [] and module in again.unchanged  # unchanged text: not rewritten
+    renamed = write_all(out, _definitions(_quarter_car(name="quarter-car2")))
+    assert renamed.removed == [module] and not module.exists()
+    assert (out / "quarter_car2.py").is_file() and (out / "notes.py").is_file()
+    index = (out / "__init__.py").read_text()
+    assert "'quarter-car2': 'quarter_car2'" in index and "'quarter-car':" not in index
+
+
+def test_sympy_failure_is_one_line(monkeypatch):
+    from halfcar_sym.codegen import writer
+    from halfcar_sym.errors import ModelError
+
+    def broken(model, source):
+        raise sp.PolynomialError("cannot split this")
+
+    monkeypatch.setattr(writer, "render", broken)
+    (definition,) = _definitions(_quarter_car())
+    with pytest.raises(ModelError) as info:
+        writer.derive(definition)
+    assert str(info.value) == (
+        "defs/quarter_car.py: model 'quarter-car': the derivation failed (PolynomialError: cannot split this)"
+    )
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("def build(:\n", "cannot import the definition (SyntaxError"),
+        ("def build():\n    return undefined_name\n", "build() failed (NameError"),
+        (
+            "from halfcar_sym.models.base import parameter\n\ndef build():\n"
+            "    parameter('k', 'N/m', -5, '>= 0', 'spring')\n",
+            "parameter k: the default -5 breaks its constraint k >= 0",
+        ),
+        ("X = 1\n", "defines no build() function"),
+    ],
+)
+def test_broken_definition_file_is_one_line(tmp_path, text, needle):
+    from halfcar_sym.errors import ModelError
+    from halfcar_sym.models import definition_from_file
+
+    path = tmp_path / "truck.py"
+    path.write_text(text)
+    with pytest.raises(ModelError) as info:
+        definition_from_file(path)
+    message = str(info.value)
+    assert message.startswith(str(path)) and needle in message and "\n" not in message
+
+
+def test_generate_command_one_line_exit_2(tmp_path, monkeypatch, capsys):
+    from halfcar_sym.codegen import __main__ as generate
+    from halfcar_sym.codegen import writer
+
+    bad = _definitions(_quarter_car(outputs=()))
+    monkeypatch.setattr(writer, "find_definitions", lambda: bad)
+    assert generate.main([str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["python -m halfcar_sym.codegen: error: defs/quarter_car.py: model 'quarter-car': outputs: "
+                   "there must be at least one"]
+    assert not (tmp_path / "out").exists()
+    assert generate.main(["a", "b"]) == 2

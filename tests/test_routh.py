@@ -78,9 +78,14 @@ def test_halfcar_intervals_against_eigenvalue_scan(name, request):
         assert stable == inside, g
 
 
-def test_first_column_numerators_are_hurwitz_determinants(halfcar):
-    """D_k(g) against SymPy's Hurwitz leading minors of P + g Q (exact rationals)."""
-    p = halfcar.parameters()
+@pytest.mark.parametrize("ke", [150000.0, 1e-300, 0.0, 1e40], ids=["table-1", "ke-1e-300", "ke-0", "ke-1e40"])
+def test_first_column_numerators_are_hurwitz_determinants(halfcar, ke):
+    """D_k(g) against SymPy's Hurwitz leading minors of P + g Q (exact rationals, evaluated without overflow).
+
+    ``ke = 1e-300`` once lost every g term below 1e-12 of the constant (the gain
+    scale was P(0)/Q(0) = 1e-300); ``ke = 1e40`` needs the balanced arithmetic.
+    """
+    p = halfcar.parameters(ke=ke)
     P, Q = halfcar.kernels.char_coeffs(p)
     result = routh_analysis(halfcar, p)
     g = sp.Symbol("g")
@@ -89,13 +94,65 @@ def test_first_column_numerators_are_hurwitz_determinants(halfcar):
     a = [sp.Rational(P[i]) + g * sp.Rational(qa[i]) for i in range(n + 1)]
     hurwitz = sp.Matrix(n, n, lambda i, j: a[2 * j - i + 1] if 0 <= 2 * j - i + 1 <= n else 0)
     by_name = {c.name: c.coefficients for c in result.conditions}
+    scale = max(ke, 1.5e5)
     for k in range(1, n):
         minor = sp.Poly(sp.expand(hurwitz[:k, :k].det()), g)
-        exact = np.array([float(c) for c in reversed(minor.all_coeffs())])
-        for gv in (-1.7e5, -5e4, 0.0, 2e5, 1e6):
-            ref = npoly.polyval(gv, exact)
-            size = npoly.polyval(abs(gv), np.abs(exact))
-            assert npoly.polyval(gv, by_name[f"D{k}"]) == pytest.approx(ref, abs=1e-9 * size)
+        exact = [sp.Rational(c) for c in reversed(minor.all_coeffs())]
+        ours = [sp.Rational(float(c)) for c in by_name[f"D{k}"]]
+        assert len(ours) <= len(exact)
+        for factor in (-1.7, -0.33, 0.0, 2.0, 10.0):
+            gv = sp.Rational(factor) * sp.Rational(scale)
+            ref = sum(c * gv**j for j, c in enumerate(exact))
+            size = sum(abs(c) * abs(gv) ** j for j, c in enumerate(exact))
+            got = sum(c * gv**j for j, c in enumerate(ours))
+            assert abs(got - ref) <= sp.Rational(1, 10**9) * size, (k, factor)
+    lo, hi = result.intervals[0]
+    assert lo == pytest.approx(-P[-1] / Q[-1], rel=1e-12, abs=1e-300) and hi is None
+
+
+def test_balancing_changes_no_rounding(any_model, monkeypatch):
+    """Powers of two: the balanced analysis equals the unbalanced one bit for bit."""
+    from halfcar_sym.analysis import routh
+
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        p = any_model.defaults * rng.uniform(0.5, 2.0, any_model.defaults.size)
+        P, Q = any_model.kernels.char_coeffs(p)
+        balanced = routh_from_coefficients(P, Q)
+        monkeypatch.setattr(routh, "balance_exponents", lambda P: (0, 0))
+        plain = routh_from_coefficients(P, Q)
+        monkeypatch.undo()
+        assert balanced.intervals == plain.intervals
+        for x, y in zip(balanced.conditions, plain.conditions):
+            np.testing.assert_array_equal(x.coefficients, y.coefficients)
+        for row_x, row_y in zip(balanced.numerators, plain.numerators):
+            for x, y in zip(row_x, row_y):
+                np.testing.assert_array_equal(x, y)
+
+
+def test_routh_refuses_what_overflows(halfcar):
+    """ke = 1e60: the last row's numerator a6 D5 exceeds float64 (SymPy, exactly): refused naming ke.
+
+    It once ended in an IndexError (nan coefficients).
+    """
+    from halfcar_sym.analysis.routh import RouthOverflow
+    from halfcar_sym.errors import InputError, ParameterError
+
+    P, Q = halfcar.kernels.char_coeffs(halfcar.parameters(ke=1e60))
+    g = sp.Symbol("g")
+    n = len(P) - 1
+    qa = [0.0] * (n + 1 - len(Q)) + list(Q)
+    a = [sp.Rational(P[i]) + g * sp.Rational(qa[i]) for i in range(n + 1)]
+    hurwitz = sp.Matrix(n, n, lambda i, j: a[2 * j - i + 1] if 0 <= 2 * j - i + 1 <= n else 0)
+    d6 = sp.Poly(sp.expand(hurwitz.det()), g)
+    assert max(abs(c) for c in d6.all_coeffs()) > sp.Rational(np.finfo(float).max)
+    with pytest.raises(ParameterError, match=r"parameter ke = 1e\+60 out of range: the Routh array"):
+        routh_analysis(halfcar, halfcar.parameters(ke=1e60))
+    P, Q = halfcar.kernels.char_coeffs(halfcar.parameters(ke=1e60))
+    with pytest.raises(RouthOverflow):
+        routh_from_coefficients(P, Q)
+    with pytest.raises(InputError, match="not finite"):
+        routh_from_coefficients(np.array([1.0, np.inf, 1.0]), np.array([1.0]))
 
 
 def test_rational_entries_equal_numeric_routh_array(halfcar):

@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from halfcar_sym.analysis.crossing import (
+    check_gain_range,
     column_events,
     column_events_pq,
     count_at,
@@ -52,6 +53,7 @@ def unstable_count(model, p: np.ndarray, g: float, tau: float, margin: float = 0
     """Number of characteristic roots with ``Re s >= -margin`` at gain ``g``, delay ``tau`` (s), by D-subdivision."""
     _check(g, tau, margin)
     P, Q = _pq(model, p)
+    check_gain_range(P, Q, g)
     if margin == 0.0:
         return int(count_at(P, Q, float(g), float(tau)))
     return int(margin_count_at(P, Q, float(g), float(margin), float(tau)))
@@ -102,6 +104,7 @@ def stable_delay_intervals(
     """Delay intervals in ``[0, tau_max]`` (s) on which every root has ``Re s < -margin``; exact crossing ends."""
     _check(g, tau_max, margin)
     P, Q = _pq(model, p)
+    check_gain_range(P, Q, g)
     n0, taus, _, changes = _events(P, Q, float(g), float(tau_max), float(margin))
     return intervals_from_events(int(n0), taus, changes, 0.0, float(tau_max))
 
@@ -216,6 +219,8 @@ def chart(
     if delays.size and delays.min() < 0 or margin < 0:
         raise InputError("delays and margin must be >= 0")
     P, Q = _pq(model, p)
+    if gains.size:
+        check_gain_range(P, Q, float(np.max(np.abs(gains))))
     order = np.argsort(delays, kind="mergesort")
     sorted_delays = delays[order]
     tau_max = float(sorted_delays[-1]) if delays.size else 0.0

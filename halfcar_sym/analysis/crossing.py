@@ -33,7 +33,7 @@ from halfcar_sym.analysis.polynomials import (
     routh_count,
     square_magnitude,
 )
-from halfcar_sym.errors import ModelError
+from halfcar_sym.errors import InputError, ModelError
 
 TWO_PI = 2.0 * math.pi
 #: |Q(i w)| and |P(i w)| both below this (relative to their term sizes) means a common root on the axis.
@@ -218,6 +218,15 @@ class Crossing:
         return (self.theta + TWO_PI * np.arange(k_max + 1)) / self.omega
 
 
+def check_gain_range(P: np.ndarray, Q: np.ndarray, gain: float) -> None:
+    """``InputError`` if the crossing polynomial ``|P|^2 - g^2 |Q|^2`` overflows float64 at ``|g| = |gain|``."""
+    pp, qq = crossing_polynomials(np.asarray(P, dtype=np.float64), np.asarray(Q, dtype=np.float64))
+    with np.errstate(over="ignore", invalid="ignore"):
+        c = pp - np.float64(gain) ** 2 * qq
+    if not np.all(np.isfinite(c)):
+        raise InputError(f"gain {gain:g}: the crossing polynomial |P|^2 - g^2 |Q|^2 overflows float64 at this gain")
+
+
 def _pq(model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     P, Q = model.kernels.char_coeffs(p)
     if Q.shape[0] >= P.shape[0]:
@@ -228,6 +237,7 @@ def _pq(model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def crossings(model, p: np.ndarray, g: float) -> list[Crossing]:
     """The crossing frequencies of gain ``g`` with their phases and directions."""
     P, Q = _pq(model, p)
+    check_gain_range(P, Q, g)
     pp, qq = crossing_polynomials(P, Q)
     n = pp.shape[0]
     omega, theta, change = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64)

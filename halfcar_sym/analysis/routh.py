@@ -18,9 +18,12 @@ only (numpy), in a scaled gain ``u = g / g_scale``; no SymPy at run time.
 ``g_scale`` is the power of two nearest the median of ``|P_i / Q_i|`` (the gain at
 which the two parts of a coefficient are alike), so scaling is exact and one
 atypical coefficient (``ke -> 0`` makes ``P(0)`` tiny) cannot throw the others
-out of balance.  Arithmetic that overflows float64 (parameters far out of range)
-raises ``InputError`` (``ParameterError`` naming the parameters from
-``routh_analysis``) instead of giving ``nan``.
+out of balance.  If the products overflow float64 (huge stiffness: ``a6 D4`` and
+the like), the analysis is repeated on coefficients balanced by exact powers of
+two (a common factor and a frequency scaling ``s = 2^-t s'``, neither of which
+changes the stable gains or any rounding) and reported in the original scale;
+entries that do not fit in float64 even so raise ``InputError``
+(``ParameterError`` naming the parameters from ``routh_analysis``).
 """
 
 from __future__ import annotations
@@ -37,6 +40,8 @@ from halfcar_sym.ranges import range_error
 
 #: Coefficients below this times the largest (per polynomial) are rounding noise.
 NOISE = 1e-12
+#: A product of non-zero entries smaller than this has lost more than noise to underflow.
+UNDERFLOW = float(np.finfo(np.float64).tiny) / NOISE
 
 
 @dataclass(frozen=True)
@@ -90,18 +95,20 @@ def gain_exponent(P: np.ndarray, Q: np.ndarray) -> int:
 
 
 def balance_exponents(P: np.ndarray) -> tuple[int, int]:
-    """``(c, t)``: scaling coefficient ``i`` of ``P`` by ``2^(c + t (n - i))`` makes them of one size.
+    """``(c, t)``: coefficient ``i`` of ``P`` scaled by ``2^(c + t (n - i))`` is at most about 1 in size.
 
-    ``t`` is the rounded least-squares slope of ``log2 |P_i|`` against the power ``n - i``
-    (a frequency scaling ``s = 2^-t s'``), ``c`` a common factor.  Neither changes
-    which gains are stable, and powers of two change no rounding.
+    ``2^-t`` is the power of two nearest ``max_k |P_k / P_0|^(1/k)`` (a bound on the
+    roots' size: the frequency scaling ``s = 2^-t s'``), and ``2^c`` nearest ``1 / |P_0|``.
+    Neither changes which gains are stable, and powers of two change no rounding.
     """
     n = P.size - 1
-    power = n - np.arange(n + 1)
-    nz = P != 0
-    x, y = power[nz].astype(float), np.log2(np.abs(P[nz]))
-    t = int(-np.round(np.polyfit(x, y, 1)[0])) if np.ptp(x) > 0 else 0
-    c = int(-np.round(np.mean(y + t * x)))
+    k = np.arange(1, n + 1)
+    nz = P[1:] != 0
+    if n == 0 or not np.any(nz):
+        t = 0
+    else:
+        t = int(np.round(np.max((np.log2(np.abs(P[1:][nz])) - np.log2(abs(P[0]))) / k[nz])))
+    c = -int(np.round(np.log2(abs(P[0])))) - t * n
     return c, t
 
 
@@ -123,8 +130,18 @@ def entry_exponents(n: int, n_rows: int) -> list[list[tuple[int, int]]]:
     return [row[:width] for row in rows[:n_rows]]
 
 
+def _ldexp(x: np.ndarray, exponent) -> np.ndarray:
+    """``x 2^exponent``, exact; ``FloatingPointError`` if a value leaves the float64 range."""
+    out = np.ldexp(x, exponent)
+    if not np.all(np.isfinite(out)) or np.any((out == 0) & (x != 0)):
+        raise FloatingPointError("overflow or underflow in scaling")
+    return out
+
+
 def _trim(c: np.ndarray) -> np.ndarray:
     c = np.asarray(c, dtype=float)
+    if not np.all(np.isfinite(c)):  # np.convolve does not always raise on overflow
+        raise FloatingPointError("overflow in the Routh array")
     if c.size == 0:
         return np.zeros(1)
     big = np.max(np.abs(c))
@@ -170,6 +187,9 @@ def routh_rows(P: np.ndarray, Q: np.ndarray, g_scale: float = 1.0) -> tuple[list
             a = prev2[j + 1] if j + 1 < width else zero
             b = prev1[j + 1] if j + 1 < width else zero
             t1, t2 = npoly.polymul(prev1[0], a), npoly.polymul(prev2[0], b)
+            for x, y, prod in ((prev1[0], a, t1), (prev2[0], b, t2)):
+                if np.any(x) and np.any(y) and np.max(np.abs(prod)) < UNDERFLOW:
+                    raise FloatingPointError("underflow in the Routh array")  # np.convolve sets no flag
             num = npoly.polysub(t1, t2)
             size = max(np.max(np.abs(t1)), np.max(np.abs(t2)))
             entry = _exact_div(num, div)
@@ -227,29 +247,30 @@ def routh_from_coefficients(P: np.ndarray, Q: np.ndarray) -> RouthResult:
         raise ModelError("deg Q > deg P: not a retarded system")
     if not (np.all(np.isfinite(P)) and np.all(np.isfinite(Q))):
         raise RouthOverflow("the characteristic coefficients are not finite")
-    try:
-        with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
-            return _routh(P, Q)
-    except FloatingPointError:
-        raise RouthOverflow("the Routh array's entries exceed the float64 range") from None
+    for c, t in ((0, 0), balance_exponents(P)):  # as given; balanced if that overflows
+        try:
+            with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
+                return _routh(P, Q, c, t)
+        except FloatingPointError:
+            continue
+    raise RouthOverflow("the Routh array's entries exceed the float64 range")
 
 
-def _routh(P: np.ndarray, Q: np.ndarray) -> RouthResult:
-    """The analysis on balanced coefficients (exact powers of two), reported in the original scale."""
+def _routh(P: np.ndarray, Q: np.ndarray, c: int, t: int) -> RouthResult:
+    """The analysis on coefficients scaled by ``2^(c + t (n - i))`` (exact), reported in the original scale."""
     n = P.size - 1
     m = gain_exponent(P, Q)
     g_scale = float(np.ldexp(1.0, m))
-    c, t = balance_exponents(P)
     qa = np.zeros(n + 1)
     qa[n + 1 - Q.size :] = Q
     shift = c + t * (n - np.arange(n + 1))
-    Pb, qb = np.ldexp(P, shift), np.ldexp(qa, shift)
+    Pb, qb = _ldexp(P, shift), _ldexp(qa, shift)
     rows, degenerate = routh_rows(Pb, qb[n + 1 - Q.size :], g_scale)
     exps = entry_exponents(n, len(rows))
 
     def to_g(poly: np.ndarray, exponent: tuple[int, int]) -> np.ndarray:
         """A balanced polynomial in ``u`` as the original one in ``g``."""
-        return np.ldexp(poly, -m * np.arange(poly.size) - (exponent[0] * c + exponent[1] * t))
+        return _ldexp(poly, -m * np.arange(poly.size) - (exponent[0] * c + exponent[1] * t))
 
     numerators = [[to_g(poly, exps[k][j]) for j, poly in enumerate(row)] for k, row in enumerate(rows)]
     denominators = [np.ones(1), np.ones(1)] + [to_g(rows[k - 1][0], exps[k - 1][0]) for k in range(2, len(rows))]

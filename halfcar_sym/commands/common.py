@@ -58,7 +58,7 @@ def model_and_params(args: argparse.Namespace) -> tuple[Model, np.ndarray]:
     """The model and validated parameter array that the options ask for."""
     model = load_model(args.model)
     values: dict[str, float] = {}
-    if args.params:
+    if args.params is not None:
         values.update(load_toml(args.params, model.param_names))
     values.update(parse_assignments(args.param))
     return model, model.parameters(values)

@@ -11,6 +11,7 @@ This module is used at generation time only; nothing at run time imports it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import sympy as sp
@@ -33,7 +34,16 @@ class Parameter:
 
     def __post_init__(self) -> None:
         if self.constraint not in CONSTRAINTS:
-            raise ModelError(f"parameter {self.symbol}: unknown constraint {self.constraint!r}")
+            raise ModelError(f"parameter {self.symbol}: unknown constraint {self.constraint!r} (known: {CONSTRAINTS})")
+        value = self.default
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise ModelError(f"parameter {self.symbol}: the default {value!r} is not a finite number")
+        ok = {"> 0": value > 0, ">= 0": value >= 0, "real": True}[self.constraint]
+        if not ok:
+            raise ModelError(
+                f"parameter {self.symbol}: the default {value:g} breaks its constraint {self.symbol} {self.constraint}"
+            )
+        object.__setattr__(self, "default", float(value))
 
 
 @dataclass(frozen=True)
@@ -128,5 +138,5 @@ def coordinate(name: str, unit: str, description: str) -> Coordinate:
 
 
 def parameter(name: str, unit: str, default: float, constraint: str, description: str) -> Parameter:
-    """Make a parameter with a real SymPy symbol."""
-    return Parameter(sp.Symbol(name, real=True), unit, float(default), constraint, description)
+    """Make a parameter with a real SymPy symbol (the default is checked against the constraint here)."""
+    return Parameter(sp.Symbol(name, real=True), unit, default, constraint, description)

@@ -114,11 +114,11 @@ def _linear_in_coordinates(model: Model, item: str, expr: object, velocity_hint:
     if velocities:
         raise _error(model, item, f"{expr} uses the velocity {', '.join(velocities)}: {velocity_hint}")
     grad = [sp.expand(sp.diff(expr, v)) for v in q]
+    if all(gk == 0 for gk in grad):
+        raise _error(model, item, f"{expr} does not involve any coordinate ({', '.join(map(str, q))})")
     rest = sp.expand(expr - sum(gk * v for gk, v in zip(grad, q)))
     if rest != 0 or any(gk.has(*q) for gk in grad):
         raise _error(model, item, f"{expr} is not a linear expression in the coordinates {', '.join(map(str, q))}")
-    if all(gk == 0 for gk in grad):
-        raise _error(model, item, f"{expr} does not involve any coordinate ({', '.join(map(str, q))})")
     return expr
 
 
