@@ -244,3 +244,18 @@ def test_gain_whose_crossing_polynomial_overflows_is_refused(halfcar):
         chart(halfcar, p, np.array([-1e150, 1e150]), delays)
     with pytest.raises(InputError, match="overflows"):
         unstable_count(halfcar, p, 1e200, 0.05)
+
+
+def test_scan_text_when_s_zero_is_always_a_root(tmp_path):
+    """ksf = 0: P(0) = Q(0) = ke ksf ksr (Lf + Lr)^2 (times ke for P) = 0, so s = 0 is a root for every g.
+
+    The summary once said "s = 0 is a root for every delay at g = inf N/m".
+    """
+    from tests.cli_helpers import run_cli
+
+    res = run_cli("scan", "--gain", "-2e5", "2e5", "--delay", "0", "0.1", "--grid", "3", "3", "--param", "ksf=0",
+                  "--out", str(tmp_path / "o"))
+    assert res.returncode == 0, res.stderr
+    assert "g = inf" not in res.stdout
+    assert "s = 0 is a root for every gain and delay (P(0) = Q(0) = 0)" in res.stdout
+    assert "stable fraction of the cells: 0.0000" in res.stdout

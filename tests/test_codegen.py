@@ -440,3 +440,11 @@ def test_generate_command_one_line_exit_2(tmp_path, monkeypatch, capsys):
                    "there must be at least one"]
     assert not (tmp_path / "out").exists()
     assert generate.main(["a", "b"]) == 2
+
+
+def test_malformed_field_is_one_line():
+    from halfcar_sym.errors import ModelError
+    from halfcar_sym.symbolic.validate import validate_all
+
+    with pytest.raises(ModelError, match=r"defs/q.py: model 'quarter-car': malformed definition \(AttributeError"):
+        validate_all([("defs/q.py", _quarter_car(feedback=None))])

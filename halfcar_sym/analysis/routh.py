@@ -77,7 +77,7 @@ class RouthResult:
 
 
 class RouthOverflow(InputError):
-    """The Routh array of these coefficients overflows float64."""
+    """The Routh array of these coefficients leaves the float64 range (overflow or underflow)."""
 
 
 def gain_exponent(P: np.ndarray, Q: np.ndarray) -> int:
@@ -253,7 +253,7 @@ def routh_from_coefficients(P: np.ndarray, Q: np.ndarray) -> RouthResult:
                 return _routh(P, Q, c, t)
         except FloatingPointError:
             continue
-    raise RouthOverflow("the Routh array's entries exceed the float64 range")
+    raise RouthOverflow("the Routh array's entries leave the float64 range (overflow or underflow)")
 
 
 def _routh(P: np.ndarray, Q: np.ndarray, c: int, t: int) -> RouthResult:

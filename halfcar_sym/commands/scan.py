@@ -9,6 +9,7 @@ event), ``intervals.csv`` (exact stable delay intervals per gain),
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -47,6 +48,17 @@ def _check_window(args: argparse.Namespace) -> None:
         raise CliError(f"--grid {n_g} {n_t}: at most {MAX_CELLS} cells")
     if args.margin < 0:
         raise CliError(f"--margin {args.margin:g}: must be >= 0 (1/s)")
+
+
+def _static_line(model, p: np.ndarray, unit: str) -> str:
+    """Where ``s = 0`` is a root: at ``g = -P(0)/Q(0)``, for every gain (``P(0) = Q(0) = 0``) or for none."""
+    boundary = static_boundary(model, p)
+    if math.isfinite(boundary):
+        return f"s = 0 is a root for every delay at g = {boundary:.8g} {unit}"
+    P, _ = model.kernels.char_coeffs(p)
+    if P[-1] == 0:
+        return "s = 0 is a root for every gain and delay (P(0) = Q(0) = 0): no gain makes the system stable"
+    return "s = 0 is a root for no gain (Q(0) = 0)"
 
 
 def chart_csv(result: ChartResult) -> str:
@@ -130,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
     if result.delay_independent_gain is not None:
         print(f"no crossing for |g| < {result.delay_independent_gain:.8g} {unit} "
               f"(reached at w = {result.delay_independent_frequency:.6g} rad/s): delay-independent below it")
-    print(f"s = 0 is a root for every delay at g = {static_boundary(model, p):.8g} {unit}")
+    print(_static_line(model, p, unit))
     step = max(1, gains.size // 12)
     rows = []
     for i in range(0, gains.size, step):

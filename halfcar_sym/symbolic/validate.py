@@ -263,6 +263,9 @@ def validate_all(definitions: Iterable[tuple[str, Model]]) -> None:
             validate(model)
         except ModelError as exc:
             raise ModelError(f"{source}: {exc}") from None
+        except Exception as exc:  # a field of the wrong kind (e.g. feedback=None): one line, not a traceback
+            name = getattr(model, "name", "?")
+            raise ModelError(f"{source}: model {name!r}: malformed definition ({type(exc).__name__}: {exc})") from None
         if model.name in by_name:
             raise ModelError(f"model {model.name!r} is defined twice: in {by_name[model.name]} and in {source}")
         by_name[model.name] = source
