@@ -6,8 +6,8 @@ multiplies coefficients in pairs).  A parameter set is in range when all of thes
 are finite and the leading coefficients ``P_0 = det M`` and ``P_0^2`` are normal
 (non-zero) numbers; otherwise the model either overflows or degenerates (its degree
 drops), and ``ParameterError`` names the parameter(s) responsible.  For the
-half-car this admits e.g. ``ke`` from 0 to about ``1e144`` N/m and masses down to
-about ``1e-50`` kg (with the other parameters at Table 1).
+half-car this admits e.g. ``ke`` from 0 to about ``1e144`` N/m and the three
+masses together down to about ``1e-50`` kg (the others at Table 1).
 """
 
 from __future__ import annotations

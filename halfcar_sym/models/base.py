@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from halfcar_sym.errors import ModelError
+from halfcar_sym.errors import ModelError, ParameterError
+from halfcar_sym.params import check_constraint
 
 #: Constraints a parameter may carry, checked at run time on user input.
 CONSTRAINTS = ("> 0", ">= 0", "real")
@@ -38,11 +39,12 @@ class Parameter:
         value = self.default
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
             raise ModelError(f"parameter {self.symbol}: the default {value!r} is not a finite number")
-        ok = {"> 0": value > 0, ">= 0": value >= 0, "real": True}[self.constraint]
-        if not ok:
+        try:
+            check_constraint(str(self.symbol), float(value), self.constraint)
+        except ParameterError:
             raise ModelError(
                 f"parameter {self.symbol}: the default {value:g} breaks its constraint {self.symbol} {self.constraint}"
-            )
+            ) from None
         object.__setattr__(self, "default", float(value))
 
 

@@ -9,16 +9,14 @@ would write the same module file).  Nothing here is needed at run time.
 from __future__ import annotations
 
 import keyword
-import math
 import re
 from collections.abc import Iterable, Sequence
 
 import sympy as sp
 
 from halfcar_sym.codegen.module import module_name
-from halfcar_sym.errors import ModelError, ParameterError
-from halfcar_sym.models.base import CONSTRAINTS, Coordinate, LagrangianModel, MatrixModel, Model, Output, Parameter
-from halfcar_sym.params import check_constraint
+from halfcar_sym.errors import ModelError
+from halfcar_sym.models.base import Coordinate, LagrangianModel, MatrixModel, Model, Output, Parameter
 
 #: A model name: letters, digits, ``-`` and ``_``, starting with a letter.
 MODEL_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
@@ -61,16 +59,7 @@ def _check_parameters(model: Model, seen: dict[str, str]) -> None:
         name = _check_item_name(model, "parameter", par.symbol.name, seen)
         if par.symbol.is_real is not True:
             raise _error(model, f"parameter {name}", "its symbol must be real (make it with parameter(...))")
-        if par.constraint not in CONSTRAINTS:
-            raise _error(model, f"parameter {name}", f"unknown constraint {par.constraint!r} (known: {CONSTRAINTS})")
-        if not isinstance(par.default, int | float) or not math.isfinite(par.default):
-            raise _error(model, f"parameter {name}", f"the default {par.default!r} is not a finite number")
-        try:
-            check_constraint(name, float(par.default), par.constraint, par.unit)
-        except ParameterError:
-            raise _error(
-                model, f"parameter {name}", f"the default {par.default:g} breaks its constraint {name} {par.constraint}"
-            ) from None
+        # constraint and default: checked when the Parameter is made (models.base)
 
 
 def _check_coordinates(model: Model, seen: dict[str, str]) -> None:
