@@ -230,3 +230,32 @@ def _halfcar():
     from halfcar_sym import load_model
 
     return load_model("halfcar")
+
+
+def test_gain_whose_crossing_polynomial_overflows_is_refused(halfcar):
+    """g^2 |Q(i w)|^2 at g = 1e150 is about 1e319: refused, not a chart of wrong counts."""
+    from halfcar_sym.errors import InputError
+
+    p = halfcar.parameters()
+    _, Q = halfcar.kernels.char_coeffs(p)
+    assert 1e300 * float(Q[-1]) ** 2 > np.finfo(float).max  # the constant term of g^2 |Q|^2 alone
+    delays = np.array([0.0, 0.1])
+    with pytest.raises(InputError, match=r"gain 1e\+150: the crossing polynomial"):
+        chart(halfcar, p, np.array([-1e150, 1e150]), delays)
+    with pytest.raises(InputError, match="overflows"):
+        unstable_count(halfcar, p, 1e200, 0.05)
+
+
+def test_scan_text_when_s_zero_is_always_a_root(tmp_path):
+    """ksf = 0: P(0) = Q(0) = ke ksf ksr (Lf + Lr)^2 (times ke for P) = 0, so s = 0 is a root for every g.
+
+    The summary once said "s = 0 is a root for every delay at g = inf N/m".
+    """
+    from tests.cli_helpers import run_cli
+
+    res = run_cli("scan", "--gain", "-2e5", "2e5", "--delay", "0", "0.1", "--grid", "3", "3", "--param", "ksf=0",
+                  "--out", str(tmp_path / "o"))
+    assert res.returncode == 0, res.stderr
+    assert "g = inf" not in res.stdout
+    assert "s = 0 is a root for every gain and delay (P(0) = Q(0) = 0)" in res.stdout
+    assert "stable fraction of the cells: 0.0000" in res.stdout

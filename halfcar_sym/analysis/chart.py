@@ -34,6 +34,7 @@ from halfcar_sym import limits
 from halfcar_sym.analysis.crossing import (
     TWO_PI,
     branch_events,
+    check_gain_range,
     column_crossings,
     count_at,
     crossing_polynomials,
@@ -137,6 +138,7 @@ def unstable_count(model, p: np.ndarray, g: float, tau: float, margin: float = 0
     """Number of characteristic roots with ``Re s >= -margin`` at gain ``g``, delay ``tau`` (s), by D-subdivision."""
     _check(g, tau, margin)
     P, Q = _pq(model, p)
+    check_gain_range(P, Q, g)
     if margin == 0.0:
         return int(count_at(P, Q, float(g), float(tau)))
     gains = np.array([float(g)])
@@ -221,6 +223,7 @@ def stable_delay_intervals(
     """Delay intervals in ``[0, tau_max]`` (s) on which every root has ``Re s < -margin``; exact crossing ends."""
     _check(g, tau_max, margin)
     P, Q = _pq(model, p)
+    check_gain_range(P, Q, g)
     if margin == 0.0:
         pp, qq = crossing_polynomials(P, Q)
         rows = _axis_intervals(P, Q, pp, qq, float(g), 0.0, float(tau_max))
@@ -538,6 +541,8 @@ def chart(
     margin = float(margin)
     _check_grid(gains, delays, margin)
     P, Q = _pq(model, p)
+    if gains.size:
+        check_gain_range(P, Q, float(np.max(np.abs(gains))))
     order = np.argsort(delays, kind="mergesort")
     sorted_delays = np.ascontiguousarray(delays[order])
     n_g, n_d = gains.size, delays.size

@@ -12,6 +12,7 @@ gain column), nothing is written and the exit status is 3.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -60,6 +61,17 @@ def _check_margin_is_had(result: ChartResult) -> None:
             f"[{result.delays.min():g}, {result.delays.max():g}] s at any of the {result.gains.size} gains "
             f"(exact crossing count; the fewest roots with Re s >= -{a:g} in a cell: {int(result.counts.min())})"
         )
+
+
+def _static_line(model, p: np.ndarray, unit: str) -> str:
+    """Where ``s = 0`` is a root: at ``g = -P(0)/Q(0)``, for every gain (``P(0) = Q(0) = 0``) or for none."""
+    boundary = static_boundary(model, p)
+    if math.isfinite(boundary):
+        return f"s = 0 is a root for every delay at g = {boundary:.8g} {unit}"
+    P, _ = model.kernels.char_coeffs(p)
+    if P[-1] == 0:
+        return "s = 0 is a root for every gain and delay (P(0) = Q(0) = 0): no gain makes the system stable"
+    return "s = 0 is a root for no gain (Q(0) = 0)"
 
 
 def chart_csv(result: ChartResult) -> str:
@@ -152,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
     if result.delay_independent_gain is not None:
         print(f"no crossing for |g| < {result.delay_independent_gain:.8g} {unit} "
               f"(reached at w = {result.delay_independent_frequency:.6g} rad/s): delay-independent below it")
-    print(f"s = 0 is a root for every delay at g = {static_boundary(model, p):.8g} {unit}")
+    print(_static_line(model, p, unit))
     if result.merged_events:
         print(f"crossings.csv: {int(result.events_total.sum())} crossings in {result.event_count.size} rows "
               "(those within one gap between grid delays merged per count change; column 'events')")

@@ -11,11 +11,13 @@ This module is used at generation time only; nothing at run time imports it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import sympy as sp
 
-from halfcar_sym.errors import ModelError
+from halfcar_sym.errors import ModelError, ParameterError
+from halfcar_sym.params import check_constraint
 
 #: Constraints a parameter may carry, checked at run time on user input.
 CONSTRAINTS = ("> 0", ">= 0", "real")
@@ -33,7 +35,17 @@ class Parameter:
 
     def __post_init__(self) -> None:
         if self.constraint not in CONSTRAINTS:
-            raise ModelError(f"parameter {self.symbol}: unknown constraint {self.constraint!r}")
+            raise ModelError(f"parameter {self.symbol}: unknown constraint {self.constraint!r} (known: {CONSTRAINTS})")
+        value = self.default
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise ModelError(f"parameter {self.symbol}: the default {value!r} is not a finite number")
+        try:
+            check_constraint(str(self.symbol), float(value), self.constraint)
+        except ParameterError:
+            raise ModelError(
+                f"parameter {self.symbol}: the default {value:g} breaks its constraint {self.symbol} {self.constraint}"
+            ) from None
+        object.__setattr__(self, "default", float(value))
 
 
 @dataclass(frozen=True)
@@ -128,5 +140,5 @@ def coordinate(name: str, unit: str, description: str) -> Coordinate:
 
 
 def parameter(name: str, unit: str, default: float, constraint: str, description: str) -> Parameter:
-    """Make a parameter with a real SymPy symbol."""
-    return Parameter(sp.Symbol(name, real=True), unit, float(default), constraint, description)
+    """Make a parameter with a real SymPy symbol (the default is checked against the constraint here)."""
+    return Parameter(sp.Symbol(name, real=True), unit, default, constraint, description)
