@@ -10,6 +10,7 @@ import math
 import multiprocessing
 import subprocess
 import sys
+import tempfile
 import time
 import traceback
 import tracemalloc
@@ -271,7 +272,12 @@ def _refuse(argv: tuple[str, ...]) -> tuple[int, str, float, int]:
 
     load_model("halfcar")
     err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+    with (
+        tempfile.TemporaryDirectory() as folder,  # output folders of the commands land in a fresh place
+        contextlib.chdir(folder),
+        contextlib.redirect_stderr(err),
+        contextlib.redirect_stdout(io.StringIO()),
+    ):
         main(["roots", "--gain", "-1e5", "--delay", "0.02", "--count", "1"])  # compiled kernels loaded
         err.seek(0)
         err.truncate()
