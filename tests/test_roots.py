@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 from scipy.special import lambertw
 
+from halfcar_sym.analysis.chart import unstable_count
+from halfcar_sym.analysis.crossing import tau_zero_count
 from halfcar_sym.analysis.roots import (
     chebyshev_differentiation,
     generator_matrix,
@@ -163,3 +165,173 @@ def test_roots_command_json(halfcar):
     assert data["rightmost"] == data["roots"][0] and len(data["roots"]) == 4
     bad = run_cli("roots", "--gain", "1", "--delay", "-0.1")
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
+
+
+# ------------------------------------------------------------------------------------------------
+# Long delays: the collocation size from the delay and the root bound, checked by the crossing count
+
+
+def _pencil_det(model, p, g, tau, s):
+    """det(M s^2 + C s + K + g e^{-s tau} Kd) on an array of s (from the matrices, not the determinant kernel)."""
+    M, C, K, Kd, _ = model.kernels.matrices(p)
+    s = np.asarray(s)[..., None, None]
+    return np.linalg.det(M * s**2 + C * s + K + g * np.exp(-s * tau) * Kd)
+
+
+def _roots_in_rectangle(model, p, g, tau, re_lo, re_hi, im_hi, points=20000):
+    """Roots in ``re_lo < Re s < re_hi``, ``|Im s| < im_hi`` by the argument principle (winding of the det).
+
+    The boundary is sampled until the phase moves less than 0.5 rad between neighbours
+    (midpoints added where it moves more: roots close to the boundary).
+    """
+    corners = [complex(re_lo, -im_hi), complex(re_hi, -im_hi), complex(re_hi, im_hi), complex(re_lo, im_hi)]
+    path = np.concatenate(
+        [np.linspace(a, b, points, endpoint=False) for a, b in zip(corners, corners[1:] + corners[:1])]
+    )
+    path = np.append(path, path[0])
+    f = _pencil_det(model, p, g, tau, path)
+    for _ in range(40):
+        jumps = np.angle(f[1:] / f[:-1])
+        wide = np.flatnonzero(np.abs(jumps) > 0.5)
+        if wide.size == 0:
+            return int(round(np.sum(jumps) / (2 * np.pi)))
+        mid = 0.5 * (path[wide] + path[wide + 1])
+        path = np.insert(path, wide + 1, mid)
+        f = np.insert(f, wide + 1, _pencil_det(model, p, g, tau, mid))
+    raise AssertionError("a root on the contour")
+
+
+def _mp_root(model, p, g, tau, start):
+    """A root of the matrix pencil's determinant by mpmath's secant method at 30 digits."""
+    import mpmath
+
+    mpmath.mp.dps = 30
+    mats = [mpmath.matrix(a.tolist()) for a in model.kernels.matrices(p)[:4]]
+    M, C, K, Kd = mats
+
+    lead = mpmath.det(M)
+
+    def det(s):  # divided by its leading term det(M) s^6, so that |det| is of order 1 near the root
+        return mpmath.det(M * s**2 + C * s + K + g * mpmath.exp(-s * tau) * Kd) / (lead * s ** (2 * M.rows))
+
+    return complex(mpmath.findroot(det, mpmath.mpc(start)))
+
+
+def test_long_delay_root_in_the_right_half_plane(halfcar):
+    """g = -1e5, tau = 5 s: the issue's case, once reported stable at -0.0564 1/s from sizes 12 and 18."""
+    p = halfcar.parameters()
+    g, tau = -1.0e5, 5.0
+    r = rightmost_roots(halfcar, p, g, tau, count=40)
+    assert not r.stable and r.counted == 36 and r.method == "collocation"
+    expected = _mp_root(halfcar, p, g, tau, 0.0654 + 52.497j)
+    assert r.rightmost == pytest.approx(expected, rel=1e-10)
+    assert expected.real == pytest.approx(0.06542, abs=1e-5) and expected.imag == pytest.approx(52.497, abs=1e-3)
+    # every root in the right half plane is listed: as many as the argument principle counts, none right of them
+    inside = _roots_in_rectangle(halfcar, p, g, tau, 0.0, 5.0, 120.0)
+    assert inside == int(np.sum(r.roots.real > 0)) == 36
+    assert _roots_in_rectangle(halfcar, p, g, tau, r.spectral_abscissa + 1e-6, 5.0, 120.0) == 0
+    assert r.discretisation >= abs(r.rightmost) * tau / 2  # resolves e^{s theta} of the rightmost root
+
+
+@pytest.mark.parametrize(
+    ("g", "tau"),
+    [
+        (-1.0e5, 3.4),
+        (1.0e5, 4.0),
+        (-2.5e5, 3.4),
+        pytest.param(2.5e5, 6.5, marks=pytest.mark.slow),
+        pytest.param(-1.0e5, 10.0, marks=pytest.mark.slow),
+        pytest.param(3.0e4, 8.0, marks=pytest.mark.slow),
+    ],
+)
+def test_long_delays_against_the_crossing_count_and_the_argument_principle(halfcar, g, tau):
+    p = halfcar.parameters()
+    r = rightmost_roots(halfcar, p, g, tau, count=2)
+    exact = unstable_count(halfcar, p, g, tau)
+    assert r.counted == exact and r.stable == (exact == 0)
+    assert r.rightmost == pytest.approx(_mp_root(halfcar, p, g, tau, r.rightmost), rel=1e-10)
+    # no root right of the abscissa, and as many right of 0 as counted (|s| <= 150 holds them all)
+    assert _roots_in_rectangle(halfcar, p, g, tau, r.spectral_abscissa + 1e-6, 5.0, 150.0) == 0
+    assert _roots_in_rectangle(halfcar, p, g, tau, 0.0, 5.0, 150.0) == exact
+
+
+def test_refuses_when_no_size_reconciles_the_count(halfcar, monkeypatch, capsys):
+    """A size bound below what tau = 5 s needs: exit 3, one line naming both numbers."""
+    from halfcar_sym.analysis import roots as roots_module
+    from halfcar_sym.cli import main
+    from halfcar_sym.errors import DisagreementError
+
+    p = halfcar.parameters()
+    with pytest.raises(DisagreementError, match="crossing count says 36"):
+        rightmost_roots(halfcar, p, -1.0e5, 5.0, size_max=40)
+    monkeypatch.setattr(roots_module, "SIZE_MAX", 40)
+    assert main(["roots", "--gain", "-1e5", "--delay", "5"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("halfcar roots: error:") and "crossing count says 36" in err
+
+
+def test_frf_prints_the_corrected_abscissa_or_refuses(halfcar, monkeypatch, capsys, tmp_path):
+    from halfcar_sym.analysis import roots as roots_module
+    from halfcar_sym.cli import main
+
+    args = ["--gain", "-1e5", "--delay", "5", "--out", str(tmp_path / "out")]
+    assert main(["frf", *args, "--points", "50"]) == 0
+    out = capsys.readouterr()
+    assert "UNSTABLE" in out.out and "spectral abscissa 0.0654" in out.out and "disagree" not in out.err
+    monkeypatch.setattr(roots_module, "SIZE_MAX", 40)
+    for command in (["frf", *args, "--points", "50"], ["simulate", *args]):
+        assert main(command) == 3
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "crossing count says 36" in err
+
+
+def test_feasibility_without_a_reconciled_abscissa_is_not_feasible(halfcar, monkeypatch):
+    """The optimiser's use: no verdict from the roots means not verified (nan), never the unreconciled one."""
+    from halfcar_sym.analysis import roots as roots_module
+    from halfcar_sym.analysis.feasibility import feasibility
+    from halfcar_sym.errors import DisagreementError
+
+    p = halfcar.parameters()
+    monkeypatch.setattr(roots_module, "SIZE_MAX", 40)
+    v = feasibility(halfcar, p, -1.0e5, 5.0)
+    assert np.isnan(v.spectral_abscissa) and not v.feasible and not v.agree and v.unstable_count == 36
+    with pytest.raises(DisagreementError):
+        feasibility(halfcar, p, -1.0e5, 5.0, strict=True)
+
+
+# ------------------------------------------------------------------------------------------------
+# Delays too small to matter: the limit tau -> 0
+
+
+def _first_order_in_tau(model, p, g, tau):
+    """Roots of P + g e^{-s tau} Q to first order in tau: s0 + tau s0 g Q(s0) / (P' + g Q')(s0), s0 at tau = 0."""
+    P, Q = model.kernels.char_coeffs(p)
+    s0 = np.roots(np.polyadd(P, g * Q))
+    slope = s0 * g * np.polyval(Q, s0) / np.polyval(np.polyadd(np.polyder(P), g * np.polyder(Q)), s0)
+    return s0 + tau * slope
+
+
+@pytest.mark.parametrize("tau", [5e-324, 1e-300, 1e-13, 1e-11, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4])
+@pytest.mark.parametrize("g", [-1.0e5, 1.6e5])
+def test_tiny_delays_give_the_limit(halfcar, g, tau):
+    """Once 'did not converge' (1e-13..1e-8 s) or a LinAlgError (5e-324 s); now the limit's roots, moved by tau."""
+    p = halfcar.parameters()
+    r = rightmost_roots(halfcar, p, g, tau, count=8)
+    expected = _first_order_in_tau(halfcar, p, g, tau)
+    scale = np.max(np.abs(expected))
+    _match(r.roots[:6], expected, 1e-9 + 10 * (scale * tau) ** 2)
+    assert r.stable == (tau_zero_count(halfcar, p, g) == 0) and r.counted == tau_zero_count(halfcar, p, g)
+    if r.method == "small-delay limit":
+        assert r.roots.size == 6 and r.rest_below < -1e4
+
+
+def test_tiny_delay_on_the_command_line(capsys):
+    from halfcar_sym.cli import main
+
+    for delay in ("5e-324", "1e-13", "1e-8"):
+        assert main(["roots", "--gain", "-1e5", "--delay", delay, "--json"]) == 0
+        import json
+
+        data = json.loads(capsys.readouterr().out)
+        assert data["stable"] is True and data["method"] == "small-delay limit"
+        assert data["spectral_abscissa"] == pytest.approx(-1.4069518614, abs=1e-6)

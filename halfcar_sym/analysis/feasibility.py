@@ -1,10 +1,14 @@
-"""Is ``(g, tau)`` stable with a margin?  Two independent verdicts, both required.
+"""Is ``(g, tau)`` stable with a margin?  Two independent verdicts, reconciled.
 
 Feasible means every characteristic root has ``Re s <= -margin`` (1/s).  The
 verdict needs both: no root counted in ``Re s >= -margin`` by the crossing
-analysis (``chart.unstable_count``), and a spectral abscissa
-``<= -margin`` from the rightmost roots (``roots.rightmost_roots``).  If the
-roots do not converge the abscissa is ``nan`` and the point is not feasible.
+analysis (``chart.unstable_count``), and a spectral abscissa ``<= -margin``
+from the rightmost roots (``roots.rightmost_roots``, which checks the number
+of roots it finds right of ``-margin`` against that count and raises the
+collocation size until they agree).  If they cannot be reconciled the
+roots raise a ``ComputationError``: with ``strict`` it propagates (a command
+refuses, exit 3); otherwise the abscissa is ``nan`` and the point is not
+feasible (an optimiser moves on).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from halfcar_sym.analysis import chart, roots
+from halfcar_sym.errors import ComputationError
 from halfcar_sym.kernels import Model
 
 
@@ -26,25 +31,30 @@ class Feasibility:
     delay: float  # s
     margin: float  # 1/s
     unstable_count: int  # roots with Re s >= -margin, by the crossing analysis (a root on the line counts)
-    spectral_abscissa: float  # 1/s, max Re s of the rightmost roots
+    spectral_abscissa: float  # 1/s, max Re s of the rightmost roots (nan: not reconciled with the count)
     feasible: bool  # both verdicts say Re s <= -margin for every root
-    agree: bool  # the two verdicts agree
+    agree: bool  # the roots found right of -margin are as many as the count says
 
 
-def feasibility(model: Model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> Feasibility:
-    """Both verdicts on ``(g, tau)`` with stability margin ``margin`` (1/s)."""
-    count = int(chart.unstable_count(model, p, g, tau, margin=margin))
+def feasibility(
+    model: Model, p: np.ndarray, g: float, tau: float, margin: float = 0.0, *, strict: bool = False
+) -> Feasibility:
+    """Both verdicts on ``(g, tau)`` with stability margin ``margin`` (1/s); ``strict``: raise if irreconcilable."""
     try:
-        abscissa = float(roots.rightmost_roots(model, p, g, tau).spectral_abscissa)
-    except RuntimeError:  # the collocation did not converge: no verdict, so not verified
-        abscissa = math.nan
-    by_roots = abscissa <= -margin
+        res = roots.rightmost_roots(model, p, g, tau, count=2, margin=margin)
+    except ComputationError:
+        if strict:
+            raise
+        count = int(chart.unstable_count(model, p, g, tau, margin=margin))
+        abscissa, agree = math.nan, False
+    else:
+        count, abscissa, agree = res.counted, res.spectral_abscissa, True
     return Feasibility(
         gain=float(g),
         delay=float(tau),
         margin=float(margin),
         unstable_count=count,
         spectral_abscissa=abscissa,
-        feasible=count == 0 and by_roots,
-        agree=(count == 0) == by_roots,
+        feasible=agree and count == 0 and abscissa <= -margin,
+        agree=agree,
     )

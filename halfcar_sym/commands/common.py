@@ -11,7 +11,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from halfcar_sym.errors import HalfcarError
+from halfcar_sym.errors import DisagreementError, HalfcarError
 from halfcar_sym.kernels import DEFAULT_MODEL, Model, load_model, model_names
 from halfcar_sym.params import ParameterError, load_toml, parse_assignments
 
@@ -119,17 +119,17 @@ def positive_number(text: str) -> float:
 
 
 def warn_about_stability(command: str, verdict: Any, unit: str, consequence: str) -> None:
-    """On stderr: a warning if the two stability verdicts disagree, and one if ``(g, tau)`` is unstable.
+    """On stderr: a warning if ``(g, tau)`` is unstable; ``DisagreementError`` if the verdicts were not reconciled.
 
-    ``verdict`` is an ``analysis.feasibility.Feasibility``; ``consequence`` says
-    what instability means for this command's result.
+    ``verdict`` is an ``analysis.feasibility.Feasibility`` (computed with ``strict=True``
+    a disagreement has already raised); ``consequence`` says what instability means
+    for this command's result.
     """
     g, tau, abscissa = verdict.gain, verdict.delay, verdict.spectral_abscissa
     if not verdict.agree:
-        print(
-            f"halfcar {command}: warning: the stability verdicts disagree at (g, tau) = ({g:g}, {tau:g}) "
-            f"(crossing count {verdict.unstable_count}, spectral abscissa {abscissa:.3g}); treated as unstable",
-            file=sys.stderr,
+        raise DisagreementError(
+            f"the stability verdicts disagree at (g, tau) = ({g:g}, {tau:g}) (crossing count "
+            f"{verdict.unstable_count}, no spectral abscissa reconciled with it)"
         )
     if not verdict.feasible:
         print(

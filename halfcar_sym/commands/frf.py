@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     passive = frequency_response(model, p, 0.0, 0.0, f)
     outputs = displacement_outputs(model)
     obj, obj_passive = _objective(closed, weights), _objective(passive, weights)
-    verdict = feasibility(model, p, args.gain, tau, margin=0.0)
+    verdict = feasibility(model, p, args.gain, tau, margin=0.0, strict=True)
     unit = model.kernels.GAIN_UNIT
     warn_about_stability("frf", verdict, unit, "the closed-loop response is only formal")
     from halfcar_sym.analysis.plot_frf import frf_figure  # matplotlib is slow to import: only when drawing

@@ -1,8 +1,10 @@
 """``halfcar roots``: the rightmost characteristic roots at one gain and delay.
 
 Pseudospectral (Chebyshev) collocation of the delay equation's generator,
-each root refined by Newton's method on the determinant kernel, the size
-raised until the rightmost roots agree to 1e-8.  Roots in 1/s.
+sized from the delay and a bound on the roots' moduli, each root refined by
+Newton's method on the determinant kernel; the number found with
+``Re s >= 0`` is checked against the exact crossing count (exit 3 if no size
+reconciles them).  Roots in 1/s.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from halfcar_sym.analysis.roots import rightmost_roots
+from halfcar_sym.analysis.roots import RootsResult, rightmost_roots
 from halfcar_sym.commands.common import (
     CliError,
     add_json_option,
@@ -22,7 +24,6 @@ from halfcar_sym.commands.common import (
     print_json,
     table,
 )
-from halfcar_sym.errors import ConvergenceError
 
 
 def run(args: argparse.Namespace) -> int:
@@ -31,10 +32,7 @@ def run(args: argparse.Namespace) -> int:
     tau = check_delay(args.delay)
     if args.count > 200:
         raise CliError(f"--count {args.count}: at most 200 roots")
-    try:
-        result = rightmost_roots(model, p, args.gain, tau, count=args.count)
-    except ConvergenceError as exc:
-        raise CliError(str(exc), code=3) from None
+    result = rightmost_roots(model, p, args.gain, tau, count=args.count)
     roots = [{"re": z.real, "im": z.imag} for z in result.roots]
     if args.json:
         print_json(
@@ -47,14 +45,16 @@ def run(args: argparse.Namespace) -> int:
                 "rightmost": roots[0],
                 "roots": roots,
                 "discretisation": result.discretisation,
+                "method": result.method,
+                "unstable_count": result.counted,
+                "rest_below": result.rest_below,
             }
         )
         return 0
     unit = model.kernels.GAIN_UNIT
     state = "stable" if result.stable else "UNSTABLE"
-    size = f"Chebyshev size {result.discretisation}" if result.discretisation else "delay-free: eigenvalues"
     print(f"model {model.name}, g = {args.gain:g} {unit}, tau = {tau:g} s: {state}")
-    print(f"spectral abscissa {result.spectral_abscissa:.10g} 1/s ({size})")
+    print(f"spectral abscissa {result.spectral_abscissa:.10g} 1/s ({_how(result)})")
     rows = []
     for z in result.roots:
         w = abs(z.imag)
@@ -62,6 +62,19 @@ def run(args: argparse.Namespace) -> int:
         rows.append([f"{z.real:.10g}", f"{z.imag:.10g}", f"{w / (2 * math.pi):.6g}", f"{zeta:.4g}"])
     print(table(rows, ["Re s (1/s)", "Im s (rad/s)", "f (Hz)", "damping ratio"]))
     return 0
+
+
+def _how(result: RootsResult) -> str:
+    """How the roots were had, and what the list leaves out."""
+    counted = f"{result.counted} roots with Re s >= 0, as the crossing count says"
+    if result.method == "collocation":
+        return f"Chebyshev size {result.discretisation}; {counted}"
+    if result.method == "small-delay limit":
+        return (
+            f"delay below what the collocation resolves: the roots of the delay-free limit, refined at tau; "
+            f"every root not listed has Re s <= {result.rest_below:.3g} 1/s; {counted}"
+        )
+    return f"delay-free: eigenvalues; {counted}"
 
 
 def register(sub: argparse._SubParsersAction) -> None:

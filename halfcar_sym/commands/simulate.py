@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     t_end = _positive(args.t_end, "--t-end")
     rate = _positive(args.rate, "--rate")
     bound = _positive(args.bound, "--bound")
-    verdict = feasibility(model, p, args.gain, tau)
+    verdict = feasibility(model, p, args.gain, tau, strict=True)
     warn_about_stability("simulate", verdict, model.kernels.GAIN_UNIT, "the response grows; simulating anyway")
     comparison = compare(model, p, args.gain, tau, t_end=t_end, force=args.force, omega=args.omega, rate=rate,
                          passive=not args.no_passive, bound=bound, verdict=verdict)
