@@ -184,7 +184,8 @@ def test_zero_width_ranges_reproduce_the_nominal_verdict(gain, delay):
     nominal = roots.spectral_abscissa(MODEL, P0, gain, delay)
     stable = chart.is_stable(MODEL, P0, gain, delay)
     assert (nominal < 0) == stable
-    assert t["spectral_abscissa"]["min"] == t["spectral_abscissa"]["max"] == nominal
+    # the sweep's compiled pass and the collocation find the same root, to rounding
+    assert t["spectral_abscissa"]["min"] == t["spectral_abscissa"]["max"] == pytest.approx(nominal, rel=1e-12)
     assert t["stable_probability"] == (1.0 if stable else 0.0)
     lo, hi = t["ci95"]
     # Clopper-Pearson at k = 0 or k = n has the closed form 1 - (0.025)^(1/n) (or its mirror).

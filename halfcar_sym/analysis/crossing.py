@@ -146,6 +146,35 @@ def column_events_pq(P, Q, pp, qq, g, tau_max):
     theta = np.empty(n)
     change = np.empty(n, dtype=np.int64)
     m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
+    taus, ws, chs = events_from_crossings(omega, theta, change, m, tau_max)
+    return n0, taus, ws, chs
+
+
+@njit(cache=True)
+def count_and_events(P, Q, g, tau, tau_max):
+    """``count_at(P, Q, g, tau)`` and ``column_events(P, Q, g, tau_max)`` from one crossing computation.
+
+    Returns ``(count at tau, n0, taus, ws, changes)``.
+    """
+    n0 = routh_count(linear_combination(P, Q, g))
+    pp, qq = crossing_polynomials(P, Q)
+    n = pp.shape[0]
+    omega = np.empty(n)
+    theta = np.empty(n)
+    change = np.empty(n, dtype=np.int64)
+    m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
+    total = n0
+    if tau != 0.0 and g != 0.0:
+        for j in range(m):
+            if change[j] != 0:
+                total += change[j] * crossings_before(omega[j], theta[j], change[j], tau)
+    taus, ws, chs = events_from_crossings(omega, theta, change, m, tau_max)
+    return total, n0, taus, ws, chs
+
+
+@njit(cache=True)
+def events_from_crossings(omega, theta, change, m, tau_max):
+    """Crossing events ``(tau, w, change)`` up to ``tau_max`` of the first ``m`` crossings, sorted by delay."""
     total = 0
     for j in range(m):
         if change[j] != 0 and theta[j] <= omega[j] * tau_max:
@@ -168,7 +197,7 @@ def column_events_pq(P, Q, pp, qq, g, tau_max):
             e += 1
             k += 1
     order = np.argsort(taus[:e], kind="mergesort")
-    return n0, taus[:e][order], ws[:e][order], chs[:e][order]
+    return taus[:e][order], ws[:e][order], chs[:e][order]
 
 
 @njit(cache=True)

@@ -10,10 +10,9 @@ per-sample results.  The same function runs serially in-process
 Analyses (per sample, parameters ``p``):
 
 * ``stability`` at the sweep's ``(g, tau)``: ``spectral_abscissa`` (1/s, the
-  rightmost root from ``roots.rightmost_roots``), ``rightmost_frequency`` (its
-  imaginary part, rad/s, >= 0), ``stable`` (``spectral_abscissa < 0``), and as a
-  second, independent verdict ``unstable_roots`` (the count of roots in
-  ``Re s > 0`` by D-subdivision, ``chart.unstable_count``); ``gain_bound`` (N/m,
+  rightmost root), ``rightmost_frequency`` (its imaginary part, rad/s, >= 0),
+  ``unstable_roots`` (the count of roots in ``Re s >= 0`` by D-subdivision,
+  which the roots are checked against), ``stable`` (that count is 0); ``gain_bound`` (N/m,
   the delay-independent bound: the smallest ``|g|`` on a crossing curve); the
   ``stable_delay_intervals`` at ``g`` up to ``delay_max`` (s; default
   ``max(0.2 s, 2 tau)``) and the one that holds ``tau`` (``delay_interval_lo`` .. ``delay_interval_hi``, ``nan`` if
@@ -23,6 +22,12 @@ Analyses (per sample, parameters ``p``):
   ``objective``, ``passive_objective``, ``improvement_percent``,
   ``spectral_abscissa`` at the optimum, ``stable`` (a verified optimum was
   found), and ``gain_bound``.
+
+A chunk's ``stability`` rows are computed in one compiled pass
+(``sweep_stability.stability_rows``: roots followed from the delay-free limit
+and verified by exact counts); a sample that pass cannot verify goes through
+``stability_row`` (collocation, ``roots.rightmost_roots``), with the same
+results to rounding.
 
 A sample whose analysis fails (roots that do not converge, no feasible
 optimum) gets ``nan`` results and ``stable = false``; the summary counts them
@@ -54,6 +59,7 @@ from halfcar_sym import __version__
 from halfcar_sym.analysis import chart, crossing, roots, sweep_summary
 from halfcar_sym.analysis.sampling import VarySpec, draw_samples, parameter_rows
 from halfcar_sym.analysis.sweep_files import Schema, Table, chunk_name, intervals_column, read_chunks, write_chunk
+from halfcar_sym.analysis.sweep_stability import holding_interval, stability_rows
 from halfcar_sym.errors import ComputationError
 from halfcar_sym.io import write_text
 from halfcar_sym.kernels import Model, load_model
@@ -118,14 +124,12 @@ def stability_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: 
     """The ``stability`` results of one sample (see the module docstring)."""
     res = roots.rightmost_roots(model, p, g, tau, count=2)
     intervals = [(float(a), float(b)) for a, b in chart.stable_delay_intervals(model, p, g, delay_max)]
-    # Interval ends are open at crossing delays (a root on the axis) and closed at 0 and delay_max.
-    holding = [(a, b) for a, b in intervals if (a < tau or a == tau == 0.0) and (tau < b or tau == b == delay_max)]
-    lo, hi = holding[0] if holding else (math.nan, math.nan)
+    lo, hi = holding_interval(intervals, tau, delay_max)
     return {
         "spectral_abscissa": res.spectral_abscissa,
         "rightmost_frequency": abs(res.rightmost.imag),
         "stable": res.stable,
-        "unstable_roots": int(chart.unstable_count(model, p, g, tau)),
+        "unstable_roots": res.counted,
         "gain_bound": gain_bound(model, p),
         "delay_interval_lo": lo,
         "delay_interval_hi": hi,
@@ -173,7 +177,11 @@ def run_chunk(
     model = load_model(model_name)
     row_fn = ROW_FUNCTIONS[analysis]
     rows = np.asarray(rows, dtype=np.float64)
-    out = [_sample(row_fn, model, np.ascontiguousarray(r), g, tau, delay_max, analysis) for r in rows]
+    if analysis == "stability":  # one compiled pass; rows it cannot verify go through stability_row
+        out = stability_rows(model, rows, g, tau, delay_max,
+                             lambda p: _sample(row_fn, model, p, g, tau, delay_max, analysis))
+    else:
+        out = [_sample(row_fn, model, np.ascontiguousarray(r), g, tau, delay_max, analysis) for r in rows]
     table: Table = {}
     for name, kind in RESULT_COLUMNS[analysis]:
         values = [o[name] for o in out]
