@@ -59,6 +59,28 @@ def test_collocation_eigenvalues_converge_to_lambert_w(a, b, tau):
         assert np.min(np.abs(eig - z)) < 1e-9 * max(1.0, abs(z))
 
 
+def test_low_rank_factors_of_rank_one_and_two():
+    rng = np.random.default_rng(4)
+    one = np.outer(rng.normal(size=5), rng.normal(size=5))
+    two = one + np.outer(rng.normal(size=5), rng.normal(size=5))
+    for a, rank in ((one, 1), (two, 2), (np.zeros((5, 5)), 0)):
+        b, c = low_rank_factors(a)
+        assert b.shape == (5, rank) and c.shape == (rank, 5)
+        assert np.allclose(b @ c, a, atol=1e-13 * max(1.0, np.abs(a).max()))
+
+
+def test_two_delayed_coordinates_give_both_lambert_w_families():
+    """y' = diag(a) y + diag(b) y(t - tau): two scalar equations, rank-2 coupling, roots of both."""
+    a, b, tau = np.array([-1.0, 0.5]), np.array([-2.0, -1.5]), 0.8
+    expected = np.array([ai + lambertw(bi * tau * np.exp(-ai * tau), k) / tau for ai, bi in zip(a, b)
+                         for k in range(-2, 3)])
+    b2, c2 = low_rank_factors(np.diag(b))
+    assert c2.shape[0] == 2
+    eig = np.linalg.eigvals(generator_matrix(np.diag(a), b2, c2, tau, 40))
+    for z in expected:
+        assert np.min(np.abs(eig - z)) < 1e-9 * max(1.0, abs(z))
+
+
 @pytest.mark.parametrize(("g", "tau"), [(0.8, 1.3), (-0.6, 0.7), (2.5, 0.4), (0.3, 3.0)])
 def test_critically_damped_oscillator_matches_lambert_w(oscillator, g, tau):
     """zeta = 1: (s + wn)^2 = -g e^{-s tau}, so s = -wn + (2 / tau) W_k(+-i (tau / 2) sqrt(g) e^{wn tau / 2})."""

@@ -108,7 +108,17 @@ def chebyshev_differentiation(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def low_rank_factors(a1: np.ndarray, rtol: float = 1e-13) -> tuple[np.ndarray, np.ndarray]:
-    """``B`` (n x r), ``C`` (r x n) with ``A1 = B C``, r the numerical rank of ``A1`` (may be 0)."""
+    """``B`` (n x r), ``C`` (r x n) with ``A1 = B C``, r the numerical rank of ``A1`` (may be 0).
+
+    Rank 1 (one delayed coordinate) directly: a column and a row through the largest entry;
+    otherwise from the singular value decomposition.
+    """
+    i, j = np.unravel_index(np.argmax(np.abs(a1)), a1.shape)
+    if a1[i, j] == 0.0:
+        return np.zeros((a1.shape[0], 0)), np.zeros((0, a1.shape[1]))
+    b, c = a1[:, j : j + 1].copy(), a1[i : i + 1, :] / a1[i, j]
+    if np.max(np.abs(a1 - b @ c)) <= rtol * abs(a1[i, j]):
+        return b, c
     u, sv, vt = np.linalg.svd(a1)
     if sv.size == 0 or sv[0] == 0.0:
         return np.zeros((a1.shape[0], 0)), np.zeros((0, a1.shape[1]))
@@ -129,10 +139,13 @@ def generator_matrix(a0: np.ndarray, b: np.ndarray, c: np.ndarray, tau: float, n
     m = np.zeros((size, size))
     m[:n, :n] = a0
     m[:n, n + r * (n_cheb - 1) :] = b
-    eye = np.eye(r)
     # rows of w'(theta_j), j = 1..N: D[j, 0] C y(0) + sum_l D[j, l] w_l
-    m[n:, :n] = np.kron(d[1:, :1], c)
-    m[n:, n:] = np.kron(d[1:, 1:], eye)
+    if r == 1:
+        m[n:, :n] = np.outer(d[1:, 0], c[0])
+        m[n:, n:] = d[1:, 1:]
+    else:
+        m[n:, :n] = np.kron(d[1:, :1], c)
+        m[n:, n:] = np.kron(d[1:, 1:], np.eye(r))
     return m
 
 
