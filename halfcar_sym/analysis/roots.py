@@ -363,7 +363,7 @@ def rightmost_roots(
         if n_cheb >= top:
             break
         n_cheb = min(max(math.ceil(GROWTH * n_cheb), needed), top)
-    surely, possibly = _count_right_of(roots, line)
+    surely, _ = _count_right_of(roots, line)
     if not agrees:
         raise DisagreementError(
             f"roots with Re s >= {line:g}: the collocation finds {surely} up to Chebyshev size {n_cheb}, "
@@ -384,7 +384,7 @@ def _result(
     roots: np.ndarray, count: int, n_cheb: int, method: str, rest_below: float, exact: int, margin: float
 ) -> RootsResult:
     listed = roots[:count]
-    if listed.size < roots.size:
+    if listed.size < roots.size and method != "collocation":  # the finite roots are all known: the next one
         rest_below = float(roots[listed.size].real)
     abscissa = float(listed[0].real)
     stable = exact == 0 if margin == 0.0 else abscissa < 0.0
