@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     runs = 1 if args.no_passive else 2
     limits.simulation(sample_count(t_end, rate), 0, runs, name=f"--t-end {t_end:g} at --rate {rate:g}")
     check_steps(model, p, args.gain, tau, t_end, args.omega)
-    verdict = feasibility(model, p, args.gain, tau)
+    verdict = feasibility(model, p, args.gain, tau, strict=True)
     warn_about_stability("simulate", verdict, model.kernels.GAIN_UNIT, "the response grows; simulating anyway")
     comparison = compare(model, p, args.gain, tau, t_end=t_end, force=args.force, omega=args.omega, rate=rate,
                          passive=not args.no_passive, bound=bound, verdict=verdict)
