@@ -301,7 +301,8 @@ def test_frf_prints_the_corrected_abscissa_or_refuses(halfcar, monkeypatch, caps
     out = capsys.readouterr()
     assert "UNSTABLE" in out.out and "spectral abscissa 0.0654" in out.out and "disagree" not in out.err
     monkeypatch.setattr(roots_module, "SIZE_MAX", 40)
-    for command in (["frf", *args, "--points", "50"], ["simulate", *args]):
+    for name, extra in (("frf", ["--points", "50"]), ("simulate", [])):
+        command = [name, "--gain", "-1e5", "--delay", "5", "--out", str(tmp_path / name), *extra]
         assert main(command) == 3
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "crossing count says 36" in err
