@@ -211,6 +211,8 @@ def small_delay_line(P: np.ndarray, Q: np.ndarray, g: float, tau: float) -> floa
     """
     log_x = math.log(SMALL_PHASE) - math.log(tau)
     n, m = P.shape[0] - 1, Q.shape[0] - 1
+    if -log_x * max(n, m, 1) > 700.0:  # X so small that the lower terms dominate: no such line
+        return math.nan
     ap, aq = np.abs(P), np.abs(Q)
 
     def scaled(coeffs: np.ndarray, degree: int) -> float:  # sum_k |c_k| X^(k - degree), k <= degree
@@ -342,7 +344,12 @@ def rightmost_roots(
         roots = _finite_spectrum(k, a0 + a1 if tau == 0.0 else a0, g, tau, p)
         return _result(roots, count, 0, "eigenvalues", -math.inf, exact, margin)
     P, Q = k.char_coeffs(p)
-    line = -margin
+    line = -margin if margin else 0.0
+    if exact > a0.shape[0] * (top + 1):  # more roots than any collocation up to ``top`` has eigenvalues
+        raise DisagreementError(
+            f"roots with Re s >= {line:g}: the crossing count says {exact}, more than collocation up to "
+            f"Chebyshev size {top} can resolve (g={g:g}, tau={tau:g})"
+        )
     far = small_delay_line(P, Q, g, tau)
     if far < line:
         roots = _limit_spectrum(k, a0 + a1, g, tau, p)
