@@ -14,7 +14,7 @@ from numba import njit
 
 from bench.timing import best
 from halfcar_sym import load_model
-from halfcar_sym.models import definitions
+from halfcar_sym.definitions import definitions
 from halfcar_sym.symbolic.characteristic import E, s
 from halfcar_sym.symbolic.matrices import linear_system
 

@@ -12,9 +12,9 @@ import sympy as sp
 
 from bench.timing import best
 from halfcar_sym import load_model
-from halfcar_sym.analysis.objective import PEAK_REFINE_POINTS, Objective, ObjectiveSpec, rms_over_band
-from halfcar_sym.analysis.optimise import SearchSettings, optimise
-from halfcar_sym.models import definitions
+from halfcar_sym.definitions import definitions
+from halfcar_sym.response.objective import PEAK_REFINE_POINTS, Objective, ObjectiveSpec, rms_over_band
+from halfcar_sym.response.optimise import SearchSettings, optimise
 from halfcar_sym.symbolic.characteristic import E, s
 from halfcar_sym.symbolic.matrices import linear_system
 

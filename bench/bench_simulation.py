@@ -18,8 +18,8 @@ import numpy as np
 
 from bench.timing import best_and_median
 from halfcar_sym import load_model
-from halfcar_sym.analysis.integrate import integrate
-from halfcar_sym.analysis.simulate import output_weights, sample_times, simulate
+from halfcar_sym.timedomain.integrate import integrate
+from halfcar_sym.timedomain.simulate import output_weights, sample_times, simulate
 from tests.dde_reference import method_of_steps
 
 T_END, FORCE, OMEGA, RATE = 5.0, 300.0, 50.0, 1000.0
@@ -36,7 +36,7 @@ def _cold_warm() -> tuple[float, float, int]:
     code = (
         "import time; t0 = time.perf_counter()\n"
         "from halfcar_sym import load_model\n"
-        "from halfcar_sym.analysis.simulate import simulate\n"
+        "from halfcar_sym.timedomain.simulate import simulate\n"
         "m = load_model('halfcar'); p = m.parameters()\n"
         "t1 = time.perf_counter(); simulate(m, p, -155000.0, 0.02); print(time.perf_counter() - t1)\n"
     )

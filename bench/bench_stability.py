@@ -13,8 +13,8 @@ import numpy as np
 
 from bench.timing import best
 from halfcar_sym import load_model
-from halfcar_sym.analysis.chart import chart, is_stable, stable_delay_intervals
-from halfcar_sym.analysis.roots import rightmost_roots, spectral_abscissa
+from halfcar_sym.stability.chart import chart, is_stable, stable_delay_intervals
+from halfcar_sym.stability.roots import rightmost_roots, spectral_abscissa
 
 MODEL = load_model("halfcar")
 P = MODEL.parameters()
@@ -91,7 +91,7 @@ def main() -> None:
         saved = log.count("data saved")
         t_start, _ = _cli(["models"], env)
         t_roots, _ = _cli(["roots", "--gain", "1e5", "--delay", "0.05"], env)
-        from halfcar_sym.commands.scan import write_outputs
+        from halfcar_sym.cli.scan import write_outputs
 
         result = chart(MODEL, P, GAINS, DELAYS)
         t0 = time.perf_counter()

@@ -14,9 +14,9 @@ import time
 import numpy as np
 
 from halfcar_sym import load_model
-from halfcar_sym.analysis import chart, crossing, roots
-from halfcar_sym.analysis.sampling import draw_samples, parameter_rows, parse_vary
-from halfcar_sym.analysis.sweep import SweepConfig, run_chunk, run_sweep
+from halfcar_sym.stability import chart, crossing, roots
+from halfcar_sym.sweep.run import SweepConfig, run_chunk, run_sweep
+from halfcar_sym.sweep.sampling import draw_samples, parameter_rows, parse_vary
 
 MODEL = load_model("halfcar")
 P0 = MODEL.defaults
@@ -57,7 +57,7 @@ def per_sample_cost(n: int = 2000) -> None:
 
 
 def _timed_sweep(workers: int, samples: int) -> tuple[float, float, float, float]:
-    from halfcar_sym.analysis.sweep_dask import connect
+    from halfcar_sym.sweep.cluster import connect
 
     with connect(workers=workers) as client:
         run_sweep(_config(4 * workers * 50), None, client)  # warm the workers (and the plugin path)

@@ -15,7 +15,7 @@ import numpy as np
 import sympy as sp
 
 from halfcar_sym.codegen.module import module_name
-from halfcar_sym.models import definitions
+from halfcar_sym.definitions import definitions
 from halfcar_sym.symbolic.characteristic import E, characteristic, g, s
 from halfcar_sym.symbolic.first_order import first_order
 from halfcar_sym.symbolic.matrices import LinearSystem, linear_system

@@ -12,12 +12,14 @@ import math
 import numpy as np
 import pytest
 
-from halfcar_sym.analysis import abscissa, sweep, sweep_stability
-from halfcar_sym.analysis.chart import unstable_count
-from halfcar_sym.analysis.crossing import count_at
-from halfcar_sym.analysis.polynomials import linear_combination
-from halfcar_sym.analysis.roots import rightmost_roots
-from halfcar_sym.analysis.sampling import draw_samples, parameter_rows, parse_vary
+from halfcar_sym.stability import abscissa
+from halfcar_sym.stability.chart import unstable_count
+from halfcar_sym.stability.crossing import count_at
+from halfcar_sym.stability.polynomials import linear_combination
+from halfcar_sym.stability.roots import rightmost_roots
+from halfcar_sym.sweep import run as sweep
+from halfcar_sym.sweep import stability as sweep_stability
+from halfcar_sym.sweep.sampling import draw_samples, parameter_rows, parse_vary
 
 
 def test_aberth_roots_equal_numpy_roots(any_model):

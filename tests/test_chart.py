@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from halfcar_sym.analysis.chart import chart, is_stable, stable_delay_intervals, unstable_count
-from halfcar_sym.analysis.crossing import delay_independent_gain
-from halfcar_sym.analysis.roots import rightmost_roots, spectral_abscissa
+from halfcar_sym.stability.chart import chart, is_stable, stable_delay_intervals, unstable_count
+from halfcar_sym.stability.crossing import delay_independent_gain
+from halfcar_sym.stability.roots import rightmost_roots, spectral_abscissa
 
 
 def _random_points(rng, n, g_range, tau_range):
@@ -234,7 +234,7 @@ def _halfcar():
 
 def test_gain_whose_crossing_polynomial_overflows_is_refused(halfcar):
     """g^2 |Q(i w)|^2 at g = 1e150 is about 1e319: refused, not a chart of wrong counts."""
-    from halfcar_sym.errors import InputError
+    from halfcar_sym.core.errors import InputError
 
     p = halfcar.parameters()
     _, Q = halfcar.kernels.char_coeffs(p)

@@ -191,7 +191,7 @@ def _quarter_car(**change):
     """A 2-DOF quarter car (sprung x_s, unsprung x_u), with fields of the definition replaced by ``change``."""
     import dataclasses
 
-    from halfcar_sym.models.base import Excitation, Feedback, LagrangianModel, Output, coordinate, parameter
+    from halfcar_sym.definitions.base import Excitation, Feedback, LagrangianModel, Output, coordinate, parameter
 
     xs, xu = coordinate("x_s", "m", "sprung mass"), coordinate("x_u", "m", "unsprung mass")
     ms, mu = parameter("ms", "kg", 300.0, "> 0", "sprung"), parameter("mu", "kg", 40.0, "> 0", "unsprung")
@@ -217,7 +217,7 @@ def _quarter_car(**change):
 
 
 def _validation_error(model) -> str:
-    from halfcar_sym.errors import ModelError
+    from halfcar_sym.core.errors import ModelError
     from halfcar_sym.symbolic.validate import validate
 
     with pytest.raises(ModelError) as info:
@@ -305,7 +305,7 @@ def test_definition_mistakes_are_one_line(change, needles):
 
 
 def test_reserved_parameter_name():
-    from halfcar_sym.models.base import parameter
+    from halfcar_sym.definitions.base import parameter
 
     g = parameter("g", "m/s^2", 9.81, "> 0", "gravity")  # the gain's own symbol: would mix with the gain
     message = _validation_error(_quarter_car(parameters=lambda s, m: m.parameters + (g,)))
@@ -313,8 +313,8 @@ def test_reserved_parameter_name():
 
 
 def test_default_breaking_its_constraint_is_caught_at_definition():
-    from halfcar_sym.errors import ModelError
-    from halfcar_sym.models.base import parameter
+    from halfcar_sym.core.errors import ModelError
+    from halfcar_sym.definitions.base import parameter
 
     with pytest.raises(ModelError, match=r"parameter k: the default -1 breaks its constraint k >= 0"):
         parameter("k", "N/m", -1.0, ">= 0", "stiffness")
@@ -324,7 +324,7 @@ def test_default_breaking_its_constraint_is_caught_at_definition():
 
 def test_feedback_that_does_not_enter_det_is_refused():
     """Sensing and acting on a mode the equations decouple from: Q = 0 at the defaults."""
-    from halfcar_sym.models.base import Feedback
+    from halfcar_sym.definitions.base import Feedback
 
     def decoupled(s, m):
         return sp.Rational(1, 2) * (s["ms"] * s["x_s_dot"] ** 2 + s["mu"] * s["x_u_dot"] ** 2)
@@ -342,7 +342,7 @@ def test_feedback_that_does_not_enter_det_is_refused():
 
 
 def _definitions(*models):
-    from halfcar_sym.models import Definition
+    from halfcar_sym.definitions import Definition
 
     return [Definition(f"defs/{m.name.replace('-', '_')}.py", m) for m in models]
 
@@ -350,19 +350,19 @@ def _definitions(*models):
 def test_clash_with_shipped_model_writes_nothing(tmp_path):
     """A definition named like a shipped model once overwrote its kernels."""
     from halfcar_sym.codegen.writer import write_all
-    from halfcar_sym.errors import ModelError
-    from halfcar_sym.models import find_definitions
+    from halfcar_sym.core.errors import ModelError
+    from halfcar_sym.definitions import find_definitions
 
     shipped = find_definitions()
     impostor = _definitions(_quarter_car(name="halfcar"))
-    with pytest.raises(ModelError, match=r"model 'halfcar' is defined twice: in halfcar_sym/models/halfcar.py and"):
+    with pytest.raises(ModelError, match=r"model .halfcar. is defined twice: in halfcar_sym/definitions/halfcar.py"):
         write_all(tmp_path / "out", shipped + impostor)
     assert not (tmp_path / "out").exists()
 
 
 def test_module_file_collision(tmp_path):
     from halfcar_sym.codegen.writer import write_all
-    from halfcar_sym.errors import ModelError
+    from halfcar_sym.core.errors import ModelError
 
     pair = _definitions(_quarter_car(name="quarter-car"), _quarter_car(name="quarter_car"))
     with pytest.raises(ModelError, match=r"would both be written to quarter_car.py"):
@@ -389,7 +389,7 @@ def test_removed_model_loses_its_generated_file(tmp_path):
 
 def test_sympy_failure_is_one_line(monkeypatch):
     from halfcar_sym.codegen import writer
-    from halfcar_sym.errors import ModelError
+    from halfcar_sym.core.errors import ModelError
 
     def broken(model, source):
         raise sp.PolynomialError("cannot split this")
@@ -409,7 +409,7 @@ def test_sympy_failure_is_one_line(monkeypatch):
         ("def build(:\n", "cannot import the definition (SyntaxError"),
         ("def build():\n    return undefined_name\n", "build() failed (NameError"),
         (
-            "from halfcar_sym.models.base import parameter\n\ndef build():\n"
+            "from halfcar_sym.definitions.base import parameter\n\ndef build():\n"
             "    parameter('k', 'N/m', -5, '>= 0', 'spring')\n",
             "parameter k: the default -5 breaks its constraint k >= 0",
         ),
@@ -417,8 +417,8 @@ def test_sympy_failure_is_one_line(monkeypatch):
     ],
 )
 def test_broken_definition_file_is_one_line(tmp_path, text, needle):
-    from halfcar_sym.errors import ModelError
-    from halfcar_sym.models import definition_from_file
+    from halfcar_sym.core.errors import ModelError
+    from halfcar_sym.definitions import definition_from_file
 
     path = tmp_path / "truck.py"
     path.write_text(text)
@@ -443,7 +443,7 @@ def test_generate_command_one_line_exit_2(tmp_path, monkeypatch, capsys):
 
 
 def test_malformed_field_is_one_line():
-    from halfcar_sym.errors import ModelError
+    from halfcar_sym.core.errors import ModelError
     from halfcar_sym.symbolic.validate import validate_all
 
     with pytest.raises(ModelError, match=r"defs/q.py: model 'quarter-car': malformed definition \(AttributeError"):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from halfcar_sym.analysis.crossing import (
+from halfcar_sym.stability.crossing import (
     crossing_curves,
     crossing_direction,
     crossing_polynomials,
@@ -14,7 +14,7 @@ from halfcar_sym.analysis.crossing import (
     static_boundary,
     tau_zero_count,
 )
-from halfcar_sym.analysis.polynomials import linear_combination, real_roots, routh_count, shift, square_magnitude
+from halfcar_sym.stability.polynomials import linear_combination, real_roots, routh_count, shift, square_magnitude
 
 GAINS = (-1.4e5, -0.9e5, 0.8e5, 1.2e5, 2.4e5)
 

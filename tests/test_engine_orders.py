@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from halfcar_sym.analysis import engine_orders as eo
-from halfcar_sym.errors import ComputationError, InputError, SizeLimitError
+from halfcar_sym.core.errors import ComputationError, InputError, SizeLimitError
+from halfcar_sym.response import engine_orders as eo
 
 
 @pytest.mark.parametrize(

@@ -20,14 +20,14 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 
-from halfcar_sym.analysis.chart import chart  # noqa: E402
-from halfcar_sym.analysis.plot_chart import chart_figure  # noqa: E402
-from halfcar_sym.analysis.plot_simulation import history_figure  # noqa: E402
-from halfcar_sym.analysis.simulate import TimeHistory  # noqa: E402
-from halfcar_sym.analysis.sweep_summary import histogram_figure  # noqa: E402
+from halfcar_sym.cli import frf as frf_command  # noqa: E402
 from halfcar_sym.cli import main  # noqa: E402
-from halfcar_sym.commands import frf as frf_command  # noqa: E402
+from halfcar_sym.plotting.chart import chart_figure  # noqa: E402
+from halfcar_sym.plotting.simulation import history_figure  # noqa: E402
 from halfcar_sym.report.figures import HISTORY_PANELS, histories_figure, objective_figure  # noqa: E402
+from halfcar_sym.stability.chart import chart  # noqa: E402
+from halfcar_sym.sweep.summary import histogram_figure  # noqa: E402
+from halfcar_sym.timedomain.simulate import TimeHistory  # noqa: E402
 
 #: Display pixels a box may poke past an edge (antialiasing, rounding).
 SLACK = 1.0

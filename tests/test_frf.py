@@ -12,8 +12,8 @@ from scipy.integrate import quad
 from scipy.optimize import minimize_scalar
 
 from halfcar_sym import ParameterError, load_model
-from halfcar_sym.analysis.frf import amplitude_db, frequency_grid, frequency_response, transfer_on_axis
-from halfcar_sym.analysis.objective import Objective, ObjectiveSpec
+from halfcar_sym.response.frf import amplitude_db, frequency_grid, frequency_response, transfer_on_axis
+from halfcar_sym.response.objective import Objective, ObjectiveSpec
 from tests.cli_helpers import run_cli
 
 OMEGAS = np.array([0.0, 0.3, 4.0, 7.7, 17.0, 50.0, 120.0])  # rad/s

@@ -10,8 +10,8 @@ import sympy as sp
 from scipy.integrate import quad
 from scipy.linalg import expm
 
-from halfcar_sym.analysis.integrate import ORDER, default_step, integrate, step_grid
-from halfcar_sym.analysis.simulate import output_weights
+from halfcar_sym.timedomain.integrate import ORDER, default_step, integrate, step_grid
+from halfcar_sym.timedomain.simulate import output_weights
 from tests.dde_reference import method_of_steps
 
 F, W = 300.0, 50.0
@@ -195,7 +195,7 @@ def test_rms_does_not_depend_on_sampling(halfcar):
 
 def test_growth_rate_equals_spectral_abscissa(halfcar):
     """Unforced, from a constant history, the solution grows like exp(a t), a = the rightmost root."""
-    from halfcar_sym.analysis.roots import spectral_abscissa
+    from halfcar_sym.stability.roots import spectral_abscissa
 
     g, tau = -155000.0, 0.02
     A0, A1, B, Cy, Cd = system(halfcar, g)
@@ -261,8 +261,8 @@ def test_jit_off_gives_the_same_numbers(oscillator):
     code = (
         "import numpy as np\n"
         "from halfcar_sym import load_model\n"
-        "from halfcar_sym.analysis.integrate import integrate\n"
-        "from halfcar_sym.analysis.simulate import output_weights\n"
+        "from halfcar_sym.timedomain.integrate import integrate\n"
+        "from halfcar_sym.timedomain.simulate import output_weights\n"
         "m = load_model('oscillator'); p = m.parameters(zeta=0.1, wn=2.0)\n"
         "A0, A1, B = m.kernels.first_order(1.5, p); Cy, Cd = output_weights(m, p)\n"
         "s = integrate(A0, A1, B, 0.05, 0.73, 2.0, 1.3, Cy, Cd, np.linspace(0, 0.73, 7), max_step=0.01)\n"

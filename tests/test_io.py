@@ -7,7 +7,7 @@ import stat
 
 import pytest
 
-from halfcar_sym.io import output_folder, write_text
+from halfcar_sym.core.io import output_folder, write_text
 
 
 def _mode(path) -> int:

@@ -18,10 +18,10 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from halfcar_sym.analysis.chart import chart, stable_delay_intervals, unstable_count
-from halfcar_sym.analysis.crossing import crossings
-from halfcar_sym.analysis.roots import rightmost_roots, spectral_abscissa
-from halfcar_sym.errors import SizeLimitError
+from halfcar_sym.core.errors import SizeLimitError
+from halfcar_sym.stability.chart import chart, stable_delay_intervals, unstable_count
+from halfcar_sym.stability.crossing import crossings
+from halfcar_sym.stability.roots import rightmost_roots, spectral_abscissa
 from tests.cli_helpers import ROOT
 from tests.test_chart import _oscillator_closed_form_count
 
@@ -123,7 +123,7 @@ def test_large_margin_counts_equal_the_argument_principle(halfcar, alpha, g, tau
 def test_huge_margin_counts_are_quick_and_grow_with_the_window(halfcar):
     """Margin 200 up to 0.2 s: ~1e9 roots with Re s >= -200, counted without following them (was a hang)."""
     code = (
-        "import time; from halfcar_sym import load_model; from halfcar_sym.analysis.chart import unstable_count;"
+        "import time; from halfcar_sym import load_model; from halfcar_sym.stability.chart import unstable_count;"
         "m = load_model('halfcar'); p = m.parameters(); unstable_count(m, p, 1e5, 0.01, 200.0);"
         "t0 = time.perf_counter(); c = [unstable_count(m, p, 3e5, tau, 200.0) for tau in (0.1, 0.15, 0.2)];"
         "print(c[0], c[1], c[2], time.perf_counter() - t0)"
@@ -165,7 +165,7 @@ def test_a_margin_just_below_the_largest_is_still_found(halfcar):
 
 
 def test_optimise_just_below_the_largest_margin_is_verified_by_the_roots(halfcar):
-    from halfcar_sym.analysis.optimise import SearchSettings, optimise
+    from halfcar_sym.response.optimise import SearchSettings, optimise
 
     p = halfcar.parameters()
     res = optimise(halfcar, p, settings=SearchSettings(margin=2.4))
@@ -267,8 +267,10 @@ def _refuse(argv: tuple[str, ...]) -> tuple[int, str, float, int]:
     import scipy.optimize  # noqa: F401
 
     from halfcar_sym import load_model
-    from halfcar_sym.analysis import optimise, sampling, simulate, sweep  # noqa: F401
     from halfcar_sym.cli import main
+    from halfcar_sym.response import optimise  # noqa: F401
+    from halfcar_sym.sweep import run, sampling  # noqa: F401
+    from halfcar_sym.timedomain import simulate  # noqa: F401
 
     load_model("halfcar")
     err = io.StringIO()
@@ -304,12 +306,12 @@ def test_library_checks_the_same_limits(halfcar):
 
 
 def _library_limits(halfcar) -> None:
-    from halfcar_sym.analysis.frf import frequency_grid
-    from halfcar_sym.analysis.objective import ObjectiveSpec
-    from halfcar_sym.analysis.optimise import optimise
-    from halfcar_sym.analysis.sampling import parse_vary
-    from halfcar_sym.analysis.simulate import sample_times
-    from halfcar_sym.analysis.sweep import SweepConfig
+    from halfcar_sym.response.frf import frequency_grid
+    from halfcar_sym.response.objective import ObjectiveSpec
+    from halfcar_sym.response.optimise import optimise
+    from halfcar_sym.sweep.run import SweepConfig
+    from halfcar_sym.sweep.sampling import parse_vary
+    from halfcar_sym.timedomain.simulate import sample_times
 
     p = halfcar.parameters()
     with pytest.raises(SizeLimitError, match="points 100000000"):

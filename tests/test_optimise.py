@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from halfcar_sym import ParameterError, load_model
-from halfcar_sym.analysis import chart
-from halfcar_sym.analysis.objective import Objective, ObjectiveSpec
-from halfcar_sym.analysis.optimise import NoFeasiblePoint, SearchSettings, optimise
-from halfcar_sym.analysis.roots import rightmost_roots
+from halfcar_sym.response.objective import Objective, ObjectiveSpec
+from halfcar_sym.response.optimise import NoFeasiblePoint, SearchSettings, optimise
+from halfcar_sym.stability import chart
+from halfcar_sym.stability.roots import rightmost_roots
 from tests.cli_helpers import run_cli
 
 #: Small bounds and a coarse frequency grid keep the tests fast; the full search is timed in bench/.

@@ -15,8 +15,8 @@ import pytest
 
 from halfcar_sym import __version__
 from halfcar_sym.cli import main
-from halfcar_sym.errors import OutputError
-from halfcar_sym.io import OUTPUT_MANIFEST, check_output_folder, output_folder, read_output_manifest, write_text
+from halfcar_sym.core.errors import OutputError
+from halfcar_sym.core.io import OUTPUT_MANIFEST, check_output_folder, output_folder, read_output_manifest, write_text
 
 ROOT = Path(__file__).resolve().parents[1]
 FRF = ["frf", "--gain", "-1e5", "--delay", "0.02", "--points", "11"]
@@ -226,7 +226,7 @@ def test_scan_rerun_replaces_its_folder_and_an_interrupted_one_leaves_it(tmp_pat
     def interrupted(fig, path, dpi=120):  # scan.png comes last: chart.csv and the rest are written by then
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("halfcar_sym.commands.scan.save_figure", interrupted)
+    monkeypatch.setattr("halfcar_sym.cli.scan.save_figure", interrupted)
     code, err = cli([*SCAN, "--grid", "6", "5", "--out", str(out)], capsys)
     assert code == 130 and "interrupted" in err
     assert snapshot(tmp_path) == before
@@ -237,7 +237,7 @@ def test_simulate_interrupted_after_its_first_figure_leaves_the_old_run(tmp_path
     assert cli([*SIMULATE, "--out", str(out)], capsys)[0] == 0
     before = snapshot(tmp_path)
     assert len([k for k in before if k.endswith(".png")]) == 5
-    from halfcar_sym.commands import simulate
+    from halfcar_sym.cli import simulate
 
     real = simulate.save_figure
     saved = []

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from halfcar_sym.errors import ParameterError
-from halfcar_sym.params import load_toml, parse_assignments
-from halfcar_sym.ranges import coefficient_problem, square_magnitude
+from halfcar_sym.core.errors import ParameterError
+from halfcar_sym.core.params import load_toml, parse_assignments
+from halfcar_sym.core.ranges import coefficient_problem, square_magnitude
 from tests.cli_helpers import run_cli
 
 NAMES = ("ke", "ce", "me")

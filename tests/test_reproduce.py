@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from halfcar_sym.cli import main
-from halfcar_sym.io import OUTPUT_MANIFEST, output_folder, read_output_manifest
+from halfcar_sym.core.io import OUTPUT_MANIFEST, output_folder, read_output_manifest
 from halfcar_sym.report import reproduce as reproduce_module
 from halfcar_sym.report.claims import lookup
 from halfcar_sym.report.reproduce import reproduce

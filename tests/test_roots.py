@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.special import lambertw
 
-from halfcar_sym.analysis.chart import unstable_count
-from halfcar_sym.analysis.crossing import tau_zero_count
-from halfcar_sym.analysis.roots import (
+from halfcar_sym.stability.chart import unstable_count
+from halfcar_sym.stability.crossing import tau_zero_count
+from halfcar_sym.stability.roots import (
     chebyshev_differentiation,
     generator_matrix,
     low_rank_factors,
@@ -279,9 +279,9 @@ def test_long_delays_against_the_crossing_count_and_the_argument_principle(halfc
 
 def test_refuses_when_no_size_reconciles_the_count(halfcar, monkeypatch, capsys):
     """A size bound below what tau = 5 s needs: exit 3, one line naming both numbers."""
-    from halfcar_sym.analysis import roots as roots_module
     from halfcar_sym.cli import main
-    from halfcar_sym.errors import DisagreementError
+    from halfcar_sym.core.errors import DisagreementError
+    from halfcar_sym.stability import roots as roots_module
 
     p = halfcar.parameters()
     with pytest.raises(DisagreementError, match="crossing count says 36"):
@@ -293,8 +293,8 @@ def test_refuses_when_no_size_reconciles_the_count(halfcar, monkeypatch, capsys)
 
 
 def test_frf_prints_the_corrected_abscissa_or_refuses(halfcar, monkeypatch, capsys, tmp_path):
-    from halfcar_sym.analysis import roots as roots_module
     from halfcar_sym.cli import main
+    from halfcar_sym.stability import roots as roots_module
 
     args = ["--gain", "-1e5", "--delay", "5", "--out", str(tmp_path / "out")]
     assert main(["frf", *args, "--points", "50"]) == 0
@@ -310,9 +310,9 @@ def test_frf_prints_the_corrected_abscissa_or_refuses(halfcar, monkeypatch, caps
 
 def test_feasibility_without_a_reconciled_abscissa_is_not_feasible(halfcar, monkeypatch):
     """The optimiser's use: no verdict from the roots means not verified (nan), never the unreconciled one."""
-    from halfcar_sym.analysis import roots as roots_module
-    from halfcar_sym.analysis.feasibility import feasibility
-    from halfcar_sym.errors import DisagreementError
+    from halfcar_sym.core.errors import DisagreementError
+    from halfcar_sym.stability import roots as roots_module
+    from halfcar_sym.stability.feasibility import feasibility
 
     p = halfcar.parameters()
     monkeypatch.setattr(roots_module, "SIZE_MAX", 40)

@@ -9,7 +9,7 @@ import pytest
 import sympy as sp
 from numpy.polynomial import polynomial as npoly
 
-from halfcar_sym.analysis.routh import format_polynomial, routh_analysis, routh_from_coefficients
+from halfcar_sym.stability.routh import format_polynomial, routh_analysis, routh_from_coefficients
 
 
 @pytest.mark.parametrize(("zeta", "wn"), [(0.05, 1.0), (0.3, 2.5), (1.2, 0.4)])
@@ -112,7 +112,7 @@ def test_first_column_numerators_are_hurwitz_determinants(halfcar, ke):
 
 def test_balancing_changes_no_rounding(any_model, monkeypatch):
     """Powers of two: the balanced analysis equals the unbalanced one bit for bit."""
-    from halfcar_sym.analysis import routh
+    from halfcar_sym.stability import routh
 
     rng = np.random.default_rng(8)
     for _ in range(5):
@@ -135,8 +135,8 @@ def test_routh_refuses_what_overflows(halfcar):
 
     It once ended in an IndexError (nan coefficients).
     """
-    from halfcar_sym.analysis.routh import RouthOverflow
-    from halfcar_sym.errors import InputError, ParameterError
+    from halfcar_sym.core.errors import InputError, ParameterError
+    from halfcar_sym.stability.routh import RouthOverflow
 
     P, Q = halfcar.kernels.char_coeffs(halfcar.parameters(ke=1e60))
     g = sp.Symbol("g")

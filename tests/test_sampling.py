@@ -7,7 +7,8 @@ import pytest
 from scipy.special import ndtri
 from scipy.stats import kstest
 
-from halfcar_sym.analysis.sampling import (
+from halfcar_sym.core.params import ParameterError
+from halfcar_sym.sweep.sampling import (
     TRUNCATE_SD,
     draw_samples,
     parameter_rows,
@@ -15,7 +16,6 @@ from halfcar_sym.analysis.sampling import (
     parse_vary,
     unit_samples,
 )
-from halfcar_sym.params import ParameterError
 
 
 @pytest.mark.parametrize(

@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from halfcar_sym.analysis.simulate import (
+from halfcar_sym.core.errors import SizeLimitError
+from halfcar_sym.timedomain.simulate import (
     PAPER_TABLE_2,
     TABLE_ORDER,
     compare,
@@ -16,7 +17,6 @@ from halfcar_sym.analysis.simulate import (
     simulate,
     table_rows,
 )
-from halfcar_sym.errors import SizeLimitError
 from tests.cli_helpers import run_cli
 
 JSON_KEYS = {"rms", "passive_rms", "reduction_percent", "stable", "spectral_abscissa", "stopped_at"}

@@ -21,15 +21,16 @@ import pytest
 from scipy.stats import binom, spearmanr
 
 from halfcar_sym import load_model
-from halfcar_sym.analysis import chart, roots, sensitivity
-from halfcar_sym.analysis.sampling import parse_vary
-from halfcar_sym.analysis.sweep import SweepConfig, read_results, run_chunk, run_sweep
-from halfcar_sym.analysis.sweep_dask import connect  # dask.distributed is a test dependency: no skip
-from halfcar_sym.analysis.sweep_files import chunk_name, intervals_column, read_chunk, write_chunk
-from halfcar_sym.analysis.sweep_summary import clopper_pearson
 from halfcar_sym.cli import main as cli_main
-from halfcar_sym.errors import OutputError
-from halfcar_sym.params import ParameterError
+from halfcar_sym.core.errors import OutputError
+from halfcar_sym.core.params import ParameterError
+from halfcar_sym.stability import chart, roots
+from halfcar_sym.sweep import sensitivity
+from halfcar_sym.sweep.cluster import connect  # dask.distributed is a test dependency: no skip
+from halfcar_sym.sweep.files import chunk_name, intervals_column, read_chunk, write_chunk
+from halfcar_sym.sweep.run import SweepConfig, read_results, run_chunk, run_sweep
+from halfcar_sym.sweep.sampling import parse_vary
+from halfcar_sym.sweep.summary import clopper_pearson
 from tests.cli_helpers import run_cli
 
 MODEL = load_model("halfcar")
@@ -228,7 +229,7 @@ def test_workers_are_single_threaded_and_free_of_sympy(client):
 
 
 def test_workers_that_cannot_run_the_kernels_give_one_clear_error(client):
-    from halfcar_sym.analysis.sweep_dask import WarmKernels, WorkerSetupError, warm_workers
+    from halfcar_sym.sweep.cluster import WarmKernels, WorkerSetupError, warm_workers
 
     with pytest.raises(WorkerSetupError, match="could not run the no-such-model kernels .*ModelError"):
         warm_workers(client, WarmKernels("no-such-model", "stability", GAIN, DELAY, 0.2))
@@ -247,7 +248,7 @@ def test_chunk_is_a_pure_function():
 
 
 def test_optimise_analysis_gives_feasible_per_sample_optima(tmp_path):
-    from halfcar_sym.analysis.optimise import DEFAULT_MARGIN
+    from halfcar_sym.response.optimise import DEFAULT_MARGIN
 
     specs = parse_vary(["ke=+-10%", "me=+-10%"], MODEL, P0)
     cfg = SweepConfig("halfcar", tuple(P0), specs, 2, 0.0, 0.0, analysis="optimise", chunk=1)
@@ -401,7 +402,7 @@ def test_cli_on_an_existing_cluster(client, serial_run, tmp_path):
 
 
 def test_cli_json_with_the_nominal_optimum(tmp_path):
-    from halfcar_sym.analysis.optimise import optimise
+    from halfcar_sym.response.optimise import optimise
 
     out = tmp_path / "run"
     argv = ["sweep", "--samples", "8", "--chunk", "4", "--vary", "ke=+-5%", "--vary", "ce=+-5%", "--workers", "1",
@@ -437,8 +438,8 @@ def test_cli_json_with_the_nominal_optimum(tmp_path):
 
 
 def test_cli_defaults_are_the_api_defaults():
-    from halfcar_sym.analysis import sweep as api
-    from halfcar_sym.commands import sweep as cmd
+    from halfcar_sym.cli import sweep as cmd
+    from halfcar_sym.sweep import run as api
 
     assert (cmd.ANALYSES, cmd.DEFAULT_CHUNK, cmd.DEFAULT_DELAY_MAX) == (
         api.ANALYSES, api.DEFAULT_CHUNK, api.DEFAULT_DELAY_MAX)

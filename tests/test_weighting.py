@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from halfcar_sym.analysis import weighting as w
-from halfcar_sym.errors import InputError
+from halfcar_sym.core.errors import InputError
+from halfcar_sym.response import weighting as w
 
 #: Nominal one-third-octave band centres 0.1-80 Hz (ISO 2631-1:1997 Tables 3 and 4).
 BANDS = (0.1, 0.125, 0.16, 0.2, 0.25, 0.315, 0.4, 0.5, 0.63, 0.8, 1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0,

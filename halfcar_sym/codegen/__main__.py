@@ -1,6 +1,6 @@
 """``python -m halfcar_sym.codegen [OUTDIR]`` (``make generate``): write every model's kernel module.
 
-Writes ``OUTDIR/<model>.py`` for each definition in ``halfcar_sym.models`` and
+Writes ``OUTDIR/<model>.py`` for each definition in ``halfcar_sym.definitions`` and
 ``OUTDIR/__init__.py`` listing them (default ``OUTDIR``: ``generated``), and
 removes the generated modules of models no longer defined.  A definition the
 generator cannot handle prints one line on stderr and exits 2, writing nothing.
@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from halfcar_sym.codegen.writer import write_all
-from halfcar_sym.errors import HalfcarError
+from halfcar_sym.core.errors import HalfcarError
 
 PROG = "python -m halfcar_sym.codegen"
 

@@ -13,7 +13,7 @@ import sympy as sp
 
 from halfcar_sym.codegen.kernel import Kernel
 from halfcar_sym.codegen.printer import KernelPrinter
-from halfcar_sym.models.base import Model
+from halfcar_sym.definitions.base import Model
 from halfcar_sym.symbolic.characteristic import (
     Characteristic,
     E,

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from halfcar_sym.analysis.optimise import OptimumResult
-from halfcar_sym.io import save_figure
-from halfcar_sym.kernels import Model
+from halfcar_sym.core.io import save_figure
+from halfcar_sym.core.loader import Model
 from halfcar_sym.report.claims import Claim, Source
+from halfcar_sym.response.optimise import OptimumResult
 
 
 def cli_number(value: float) -> str:

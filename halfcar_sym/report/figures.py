@@ -9,8 +9,8 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from halfcar_sym.analysis.plot_layout import fit_text, legend_outside  # noqa: E402
-from halfcar_sym.analysis.simulate import TimeHistory  # noqa: E402
+from halfcar_sym.plotting.layout import fit_text, legend_outside  # noqa: E402
+from halfcar_sym.timedomain.simulate import TimeHistory  # noqa: E402
 
 #: Indicator order and axis labels of the paper's Figs. 4-8.
 HISTORY_PANELS = (

@@ -1,7 +1,7 @@
 """``halfcar reproduce``: every claim of the paper computed afresh, written as a Markdown report.
 
 The report (``README.md``, ``summary.json`` and PNG figures) is built in a
-temporary folder and renamed into place (``halfcar_sym.io.output_folder``), so
+temporary folder and renamed into place (``halfcar_sym.core.io.output_folder``), so
 an interrupted run leaves no partial report and a folder the package did not
 write is refused, not replaced.  Its text depends only on the inputs: two runs give the same
 bytes.  Each section (``stability_sections``, ``response_sections``,
@@ -18,9 +18,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from halfcar_sym import paper
-from halfcar_sym.errors import InputError
-from halfcar_sym.io import output_folder, write_text
-from halfcar_sym.kernels import load_model
+from halfcar_sym.core.errors import InputError
+from halfcar_sym.core.io import output_folder, write_text
+from halfcar_sym.core.loader import load_model
 from halfcar_sym.report.claims import Claim
 from halfcar_sym.report.context import Context
 from halfcar_sym.report.markdown import table
@@ -90,7 +90,7 @@ def reproduce(out: str | Path, model: str = "both", quiet: bool = False) -> list
     """Build the report into ``out`` (replacing it only when complete); return the summary rows.
 
     ``out`` must be new, empty, or a report folder written before (see
-    ``halfcar_sym.io.output_folder``); anything else is ``OutputError``.
+    ``halfcar_sym.core.io.output_folder``); anything else is ``OutputError``.
     """
     if model not in MODEL_CHOICES:
         raise InputError(f"model {model!r}: choose one of {', '.join(MODEL_CHOICES)}")

@@ -7,14 +7,14 @@ import math
 import numpy as np
 
 from halfcar_sym import paper
-from halfcar_sym.analysis.crossing import static_boundary
-from halfcar_sym.analysis.frf import frequency_grid, frequency_response
-from halfcar_sym.analysis.objective import NORMS, OBJECTIVE_OUTPUTS, ObjectiveSpec, weighted_amplitude
-from halfcar_sym.analysis.optimise import optimise
-from halfcar_sym.analysis.roots import rightmost_roots
 from halfcar_sym.report.claims import Source
 from halfcar_sym.report.context import Context, cli_number
 from halfcar_sym.report.markdown import num, table
+from halfcar_sym.response.frf import frequency_grid, frequency_response
+from halfcar_sym.response.objective import NORMS, OBJECTIVE_OUTPUTS, ObjectiveSpec, weighted_amplitude
+from halfcar_sym.response.optimise import optimise
+from halfcar_sym.stability.crossing import static_boundary
+from halfcar_sym.stability.roots import rightmost_roots
 
 #: Fig. 3's split: the paper says the reduction is mostly below this frequency (Hz).
 FIG3_SPLIT_HZ = 2.0

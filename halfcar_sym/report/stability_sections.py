@@ -7,14 +7,14 @@ import math
 import numpy as np
 
 from halfcar_sym import paper
-from halfcar_sym.analysis.chart import ChartResult, chart
-from halfcar_sym.analysis.crossing import static_boundary
-from halfcar_sym.analysis.routh import format_polynomial, routh_analysis
-from halfcar_sym.commands.coefficients import coefficients
-from halfcar_sym.commands.routh import routh_json
+from halfcar_sym.cli.coefficients import coefficients
+from halfcar_sym.cli.routh import routh_json
 from halfcar_sym.report.claims import Source
 from halfcar_sym.report.context import Context, cli_number
 from halfcar_sym.report.markdown import interval, num, table
+from halfcar_sym.stability.chart import ChartResult, chart
+from halfcar_sym.stability.crossing import static_boundary
+from halfcar_sym.stability.routh import format_polynomial, routh_analysis
 
 #: The Fig. 2 window: gains (N/m) and delays (s) as ``halfcar scan`` arguments, and the grid.
 CHART_GAIN = (-250000.0, 250000.0)
@@ -120,7 +120,7 @@ def chart_section(ctx: Context) -> str:
     gains = np.linspace(*CHART_GAIN, CHART_GRID[0])
     delays = np.linspace(*CHART_DELAY, CHART_GRID[1])
     result = chart(ctx.model, ctx.p, gains, delays, 0.0)
-    from halfcar_sym.analysis.plot_chart import chart_figure
+    from halfcar_sym.plotting.chart import chart_figure
 
     fig_name = ctx.save(chart_figure(ctx.model, ctx.p, result, (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)), "fig2-chart")
     src = ctx.argv(

@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 from halfcar_sym import paper
-from halfcar_sym.analysis.feasibility import feasibility
-from halfcar_sym.analysis.simulate import Comparison, compare, table_rows
 from halfcar_sym.report.claims import Source
 from halfcar_sym.report.context import Context, cli_number
 from halfcar_sym.report.markdown import num, table
+from halfcar_sym.stability.feasibility import feasibility
+from halfcar_sym.timedomain.simulate import Comparison, compare, table_rows
 
 #: A published RMS value counts as reproduced within this relative difference.
 RMS_TOLERANCE = 0.10

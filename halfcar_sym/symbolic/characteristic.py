@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from halfcar_sym.errors import ModelError
+from halfcar_sym.core.errors import ModelError
 from halfcar_sym.symbolic.matrices import LinearSystem
 
 s = sp.Symbol("s")

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from halfcar_sym.errors import ModelError
-from halfcar_sym.models.base import LagrangianModel, MatrixModel, Model
+from halfcar_sym.core.errors import ModelError
+from halfcar_sym.definitions.base import LagrangianModel, MatrixModel, Model
 
 
 @dataclass(frozen=True)

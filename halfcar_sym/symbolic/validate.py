@@ -15,8 +15,8 @@ from collections.abc import Iterable, Sequence
 import sympy as sp
 
 from halfcar_sym.codegen.module import module_name
-from halfcar_sym.errors import ModelError
-from halfcar_sym.models.base import Coordinate, LagrangianModel, MatrixModel, Model, Output, Parameter
+from halfcar_sym.core.errors import ModelError
+from halfcar_sym.definitions.base import Coordinate, LagrangianModel, MatrixModel, Model, Output, Parameter
 
 #: A model name: letters, digits, ``-`` and ``_``, starting with a letter.
 MODEL_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")

@@ -1,0 +1,177 @@
+"""Options and helpers shared by every subcommand."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from typing import Any, NoReturn
+
+import numpy as np
+
+from halfcar_sym.core.errors import DisagreementError, HalfcarError
+from halfcar_sym.core.loader import DEFAULT_MODEL, Model, load_model, model_names
+from halfcar_sym.core.params import ParameterError, load_toml, parse_assignments
+
+
+class CliError(HalfcarError):
+    """A command-line error: one line on stderr and exit ``code``."""
+
+    def __init__(self, message: str, code: int = 2) -> None:
+        super().__init__(message)
+        self.code = code
+        self.exit_code = code
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """``argparse`` parser whose errors are a single line (exit 2) and that takes ``-1.55e5`` as a value.
+
+    Before Python 3.13 argparse reads a value such as ``-1.55e5`` as an
+    option; the pattern set here is the one argparse itself uses from 3.13.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
+
+    def _get_values(self, action: argparse.Action, arg_strings: list[str]) -> Any:
+        # argparse drops a value "--" (``--delay=--``) and hands a one-value option an empty list
+        if action.nargs is None and action.option_strings and "--" in arg_strings:
+            self.error(f"argument {'/'.join(action.option_strings)}: expected one value, got '--'")
+        return super()._get_values(action, arg_strings)
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def add_model_options(parser: argparse.ArgumentParser) -> None:
+    """``--model``, ``--param NAME=VALUE`` (repeatable) and ``--params FILE.toml``."""
+    group = parser.add_argument_group("model")
+    names = ", ".join(model_names())
+    group.add_argument("--model", default=DEFAULT_MODEL, help=f"model name ({names}; default %(default)s)")
+    group.add_argument("--param", action="append", metavar="NAME=VALUE", help="override one parameter (repeatable)")
+    group.add_argument("--params", metavar="FILE.toml", help="parameter overrides from a TOML file (--param wins)")
+
+
+def add_json_option(parser: argparse.ArgumentParser) -> None:
+    """``--json``: one JSON object on stdout instead of tables."""
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def model_and_params(args: argparse.Namespace) -> tuple[Model, np.ndarray]:
+    """The model and validated parameter array that the options ask for."""
+    model = load_model(args.model)
+    values: dict[str, float] = {}
+    if args.params is not None:
+        values.update(load_toml(args.params, model.param_names))
+    values.update(parse_assignments(args.param))
+    return model, model.parameters(values)
+
+
+def finite(value: float, what: str) -> float:
+    """``value`` if finite, else ``CliError``."""
+    if not math.isfinite(value):
+        raise CliError(f"{what} must be finite, got {value!r}")
+    return float(value)
+
+
+def check_delay(tau: float, what: str = "--delay") -> float:
+    """A finite, non-negative delay in s."""
+    finite(tau, what)
+    if tau < 0:
+        raise ParameterError(f"{what} {tau:g} s: the delay must be >= 0")
+    return float(tau)
+
+
+def number(text: str) -> float:
+    """``argparse`` type: a finite float."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return value
+
+
+def _integer_at_least(text: str, least: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < least:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= {least}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """``argparse`` type: an integer >= 1."""
+    return _integer_at_least(text, 1)
+
+
+def non_negative_int(text: str) -> int:
+    """``argparse`` type: an integer >= 0 (e.g. a seed)."""
+    return _integer_at_least(text, 0)
+
+
+def positive_number(text: str) -> float:
+    """``argparse`` type: a finite float > 0."""
+    value = number(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return value
+
+
+def warn_about_stability(command: str, verdict: Any, unit: str, consequence: str) -> None:
+    """On stderr: a warning if ``(g, tau)`` is unstable; ``DisagreementError`` if the verdicts were not reconciled.
+
+    ``verdict`` is an ``analysis.feasibility.Feasibility`` (computed with ``strict=True``
+    a disagreement has already raised); ``consequence`` says what instability means
+    for this command's result.
+    """
+    g, tau, abscissa = verdict.gain, verdict.delay, verdict.spectral_abscissa
+    if not verdict.agree:
+        raise DisagreementError(
+            f"the stability verdicts disagree at (g, tau) = ({g:g}, {tau:g}) (crossing count "
+            f"{verdict.unstable_count}, no spectral abscissa reconciled with it)"
+        )
+    if not verdict.feasible:
+        print(
+            f"halfcar {command}: warning: (g, tau) = ({g:g} {unit}, {tau:g} s) is unstable "
+            f"(spectral abscissa {abscissa:.4g} 1/s): {consequence}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _plain(obj.tolist())
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        value = float(obj)
+        return value if math.isfinite(value) else None
+    return obj
+
+
+def print_json(obj: Any) -> None:
+    """Print ``obj`` as one JSON object (numpy converted; non-finite floats as ``null``)."""
+    sys.stdout.write(json.dumps(_plain(obj), allow_nan=False) + "\n")
+
+
+def table(rows: list[list[str]], header: list[str]) -> str:
+    """A plain aligned text table."""
+    cells = [header] + rows
+    widths = [max(len(r[i]) for r in cells) for i in range(len(header))]
+    lines = ["  ".join(c.ljust(wd) for c, wd in zip(r, widths)).rstrip() for r in cells]
+    lines.insert(1, "  ".join("-" * wd for wd in widths))
+    return "\n".join(lines)

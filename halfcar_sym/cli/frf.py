@@ -1,0 +1,157 @@
+"""``halfcar frf``: amplitude and phase of each displacement output and of the objective, with the passive beside.
+
+Writes ``frf.csv`` and ``frf.png`` (like the paper's Fig. 3) into ``--out``.
+Amplitudes are in SI units per N (m/N, rad/N); dB is ``20 log10`` of that.
+If ``(g, tau)`` is unstable the closed-loop response is only formal: a
+warning goes to stderr and the JSON has ``"stable": false``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from halfcar_sym.cli.common import (
+    add_json_option,
+    add_model_options,
+    check_delay,
+    model_and_params,
+    number,
+    positive_int,
+    print_json,
+    table,
+    warn_about_stability,
+)
+from halfcar_sym.core import limits
+from halfcar_sym.core.io import check_output_folder, output_folder, save_figure, write_csv
+from halfcar_sym.response.frf import (
+    DEFAULT_BAND_HZ,
+    DEFAULT_POINTS,
+    FrequencyResponse,
+    amplitude_db,
+    displacement_outputs,
+    frequency_grid,
+    frequency_response,
+    phase_deg,
+)
+from halfcar_sym.response.objective import DEFAULT_WEIGHTS, OBJECTIVE_OUTPUTS, check_weights, weighted_amplitude
+from halfcar_sym.stability.feasibility import Feasibility, feasibility
+
+DEFAULT_OUT = "frf"
+
+
+def _objective(resp: FrequencyResponse, weights: tuple[float, float]) -> np.ndarray | None:
+    if not all(n in resp.output_names for n in OBJECTIVE_OUTPUTS):
+        return None
+    return weighted_amplitude(resp.of(OBJECTIVE_OUTPUTS[0]), resp.of(OBJECTIVE_OUTPUTS[1]), weights)
+
+
+def _outputs_json(resp: FrequencyResponse, outputs: tuple[str, ...]) -> dict:
+    return {n: {"amplitude": resp.amplitude(n), "phase_deg": resp.phase_deg(n)} for n in outputs}
+
+
+def _csv_columns(
+    closed: FrequencyResponse, passive: FrequencyResponse, outputs: tuple[str, ...], obj, obj_passive
+) -> tuple[list[str], list[np.ndarray]]:
+    header = ["frequency_hz", "omega_rad_s"]
+    columns = [closed.frequency_hz, closed.omega]
+    for prefix, resp, j in (("", closed, obj), ("passive_", passive, obj_passive)):
+        for n in outputs:
+            amp = resp.amplitude(n)
+            header += [f"{prefix}{n}_amplitude", f"{prefix}{n}_amplitude_db", f"{prefix}{n}_phase_deg"]
+            columns += [amp, amplitude_db(amp), phase_deg(resp.of(n))]
+        if j is not None:
+            header += [f"{prefix}objective", f"{prefix}objective_db"]
+            columns += [j, amplitude_db(j)]
+    return header, columns
+
+
+def _summary(closed, passive, outputs, obj, obj_passive, verdict: Feasibility, unit: str) -> str:
+    f = closed.frequency_hz
+    rows = []
+    items = [(n, closed.amplitude(n), passive.amplitude(n)) for n in outputs]
+    if obj is not None:
+        items.append(("objective J", obj, obj_passive))
+    for name, a, b in items:
+        ka, kb = int(np.nanargmax(a)), int(np.nanargmax(b))
+        rows.append([name, f"{a[ka]:.4g}", f"{f[ka]:.3g}", f"{b[kb]:.4g}", f"{f[kb]:.3g}"])
+    head = ["response (SI unit/N)", "peak, feedback", "at Hz", "peak, passive", "at Hz"]
+    state = "stable" if verdict.feasible else "UNSTABLE (closed-loop response only formal)"
+    lines = [
+        f"g = {closed.gain:g} {unit}, tau = {closed.delay:g} s: {state}; "
+        f"spectral abscissa {verdict.spectral_abscissa:.6g} 1/s",
+        table(rows, head),
+    ]
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute, write CSV and PNG, print the summary (or JSON)."""
+    model, p = model_and_params(args)
+    tau = check_delay(args.delay)
+    weights = check_weights(tuple(args.weights))
+    limits.frf_points(args.points, "--points")
+    f = frequency_grid(tuple(args.band), args.points)
+    check_output_folder(args.out, "frf")
+    closed = frequency_response(model, p, args.gain, tau, f)
+    passive = frequency_response(model, p, 0.0, 0.0, f)
+    outputs = displacement_outputs(model)
+    obj, obj_passive = _objective(closed, weights), _objective(passive, weights)
+    verdict = feasibility(model, p, args.gain, tau, margin=0.0, strict=True)
+    unit = model.kernels.GAIN_UNIT
+    warn_about_stability("frf", verdict, unit, "the closed-loop response is only formal")
+    from halfcar_sym.plotting.frf import frf_figure  # matplotlib is slow to import: only when drawing
+
+    header, columns = _csv_columns(closed, passive, outputs, obj, obj_passive)
+    fig = frf_figure(closed, passive, outputs, obj, obj_passive, weights, verdict.feasible, unit)
+    with output_folder(args.out, "frf") as staged:
+        csv_path = staged.final(write_csv(staged.path / "frf.csv", header, columns))
+        png_path = staged.final(save_figure(fig, staged.path / "frf.png"))
+    if args.json:
+        print_json(
+            {
+                "model": model.name,
+                "gain": closed.gain,
+                "delay": closed.delay,
+                "weights": list(weights),
+                "frequency_hz": f,
+                "outputs": _outputs_json(closed, outputs),
+                "objective": obj,
+                "passive": {"outputs": _outputs_json(passive, outputs), "objective": obj_passive},
+                "stable": verdict.feasible,
+                "spectral_abscissa": verdict.spectral_abscissa,
+                "files": {"csv": str(csv_path), "png": str(png_path)},
+            }
+        )
+        return 0
+    print(_summary(closed, passive, outputs, obj, obj_passive, verdict, unit))
+    print(f"wrote {csv_path} and {png_path}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``frf`` to the subcommands."""
+    parser = sub.add_parser("frf", help="frequency response of each output and of the objective, with the passive")
+    parser.add_argument("--gain", type=number, required=True, metavar="G", help="feedback gain g (N/m for a half-car)")
+    parser.add_argument("--delay", type=number, required=True, metavar="T", help="feedback delay tau (s)")
+    lo, hi = DEFAULT_BAND_HZ
+    parser.add_argument(
+        "--band", type=number, nargs=2, default=[lo, hi], metavar=("LO", "HI"),
+        help=f"frequency band in Hz (default {lo:g} {hi:g})",
+    )
+    parser.add_argument(
+        "--points", type=positive_int, default=DEFAULT_POINTS, metavar="N",
+        help=f"equally spaced frequencies over the band, ends included (default {DEFAULT_POINTS})",
+    )
+    c1, c2 = DEFAULT_WEIGHTS
+    parser.add_argument(
+        "--weights", type=number, nargs=2, default=[c1, c2], metavar=("C1", "C2"),
+        help=f"objective weights of |H_Xc| and |H_theta| (default {c1:g} {c2:g})",
+    )
+    parser.add_argument(
+        "--out", default=DEFAULT_OUT, metavar="DIR", help="folder for frf.csv and frf.png (default %(default)s)"
+    )
+    add_model_options(parser)
+    add_json_option(parser)
+    parser.set_defaults(run=run)

@@ -1,0 +1,87 @@
+"""``halfcar roots``: the rightmost characteristic roots at one gain and delay.
+
+Pseudospectral (Chebyshev) collocation of the delay equation's generator,
+sized from the delay and a bound on the roots' moduli, each root refined by
+Newton's method on the determinant kernel; the number found with
+``Re s >= 0`` is checked against the exact crossing count (exit 3 if no size
+reconciles them).  Roots in 1/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from halfcar_sym.cli.common import (
+    add_json_option,
+    add_model_options,
+    check_delay,
+    model_and_params,
+    number,
+    positive_int,
+    print_json,
+    table,
+)
+from halfcar_sym.core import limits
+from halfcar_sym.stability.roots import RootsResult, rightmost_roots
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute and print the rightmost roots (or JSON)."""
+    model, p = model_and_params(args)
+    tau = check_delay(args.delay)
+    limits.roots_count(args.count, "--count")
+    result = rightmost_roots(model, p, args.gain, tau, count=args.count)
+    roots = [{"re": z.real, "im": z.imag} for z in result.roots]
+    if args.json:
+        print_json(
+            {
+                "model": model.name,
+                "gain": args.gain,
+                "delay": tau,
+                "stable": result.stable,
+                "spectral_abscissa": result.spectral_abscissa,
+                "rightmost": roots[0],
+                "roots": roots,
+                "discretisation": result.discretisation,
+                "method": result.method,
+                "unstable_count": result.counted,
+                "rest_below": result.rest_below,
+            }
+        )
+        return 0
+    unit = model.kernels.GAIN_UNIT
+    state = "stable" if result.stable else "UNSTABLE"
+    print(f"model {model.name}, g = {args.gain:g} {unit}, tau = {tau:g} s: {state}")
+    print(f"spectral abscissa {result.spectral_abscissa:.10g} 1/s ({_how(result)})")
+    rows = []
+    for z in result.roots:
+        w = abs(z.imag)
+        zeta = -z.real / abs(z) if abs(z) > 0 else math.nan
+        rows.append([f"{z.real:.10g}", f"{z.imag:.10g}", f"{w / (2 * math.pi):.6g}", f"{zeta:.4g}"])
+    print(table(rows, ["Re s (1/s)", "Im s (rad/s)", "f (Hz)", "damping ratio"]))
+    return 0
+
+
+def _how(result: RootsResult) -> str:
+    """How the roots were had, and what the list leaves out."""
+    counted = f"{result.counted} roots with Re s >= 0, as the crossing count says"
+    if result.method == "collocation":
+        return f"Chebyshev size {result.discretisation}; {counted}"
+    if result.method == "small-delay limit":
+        return (
+            f"delay below what the collocation resolves: the roots of the delay-free limit, refined at tau; "
+            f"every root not listed has Re s <= {result.rest_below:.3g} 1/s; {counted}"
+        )
+    return f"delay-free: eigenvalues; {counted}"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``roots`` to the subcommands."""
+    parser = sub.add_parser("roots", help="rightmost characteristic roots at a gain and delay")
+    parser.add_argument("--gain", type=number, required=True, metavar="G", help="feedback gain g (N/m for a half-car)")
+    parser.add_argument("--delay", type=number, required=True, metavar="T", help="feedback delay tau (s)")
+    parser.add_argument("--count", type=positive_int, default=8, metavar="K", help="how many roots (default 8)")
+    add_model_options(parser)
+    add_json_option(parser)
+    parser.set_defaults(run=run)

@@ -1,0 +1,150 @@
+"""``halfcar simulate``: time histories under ``F cos(omega t)`` on the engine, passive against delayed feedback.
+
+Writes ``simulation.csv`` (histories) and one PNG per ride indicator (like the
+paper's Figs. 4-8) into ``--out``, and prints the RMS table (like Table 2).
+If ``(g, tau)`` is unstable a warning with the spectral abscissa goes to stderr
+first; the run still goes on, and if the state leaves the bound it stops
+there, reports the time and exits 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from halfcar_sym.cli.common import (
+    CliError,
+    add_json_option,
+    add_model_options,
+    check_delay,
+    model_and_params,
+    number,
+    print_json,
+    table,
+    warn_about_stability,
+)
+from halfcar_sym.core import limits
+from halfcar_sym.core.io import check_output_folder, output_folder, save_figure, write_csv
+from halfcar_sym.stability.feasibility import feasibility
+from halfcar_sym.timedomain.simulate import (
+    DEFAULT_BOUND,
+    DEFAULT_RATE,
+    FORCE,
+    OMEGA,
+    T_END,
+    Comparison,
+    check_steps,
+    compare,
+    sample_count,
+    table_rows,
+)
+
+DEFAULT_OUT = "simulation"
+#: Exit code of a run that left the bound.
+EXIT_DIVERGED = 3
+
+
+def _positive(value: float, what: str) -> float:
+    if not value > 0:
+        raise CliError(f"{what} {value:g} must be > 0")
+    return value
+
+
+def _fmt(value: float | None, spec: str = ".4g") -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def _csv(comparison: Comparison) -> tuple[list[str], list[np.ndarray]]:
+    c, base = comparison.controlled, comparison.passive
+    count = c.t.size if base is None else min(c.t.size, base.t.size)
+    header = ["time_s"] + [f"{n}_{u.replace('/', '_per_').replace('^', '')}" for n, u in zip(c.output_names,
+                                                                                          c.output_units)]
+    columns = [c.t[:count]] + [c.outputs[:count, j] for j in range(len(c.output_names))]
+    if base is not None:
+        header += [f"passive_{h}" for h in header[1:]]
+        columns += [base.outputs[:count, j] for j in range(len(base.output_names))]
+    return header, columns
+
+
+def _report(comparison: Comparison, unit: str) -> str:
+    c = comparison.controlled
+    head = ["indicator", "unit", "passive RMS", "feedback RMS", "reduction %"]
+    rows = [[n, u, _fmt(a), _fmt(b), _fmt(r, ".1f")] for n, u, a, b, r in table_rows(comparison)]
+    state = "stable" if comparison.stable else "UNSTABLE"
+    delay_steps = f"tau/{c.steps_per_delay}" if c.steps_per_delay else "tau = 0"
+    lines = [
+        f"model {c.model}: g = {c.gain:g} {unit}, tau = {c.delay:g} s ({state}, spectral abscissa "
+        f"{comparison.verdict.spectral_abscissa:.4g} 1/s); {c.force:g} cos({c.omega:g} t) N on the engine, "
+        f"0-{c.t_end:g} s, zero initial history",
+        f"RK4 step {c.step:.4g} s ({delay_steps}); RMS = sqrt((1/T) int_0^T x^2 dt) of the solution",
+        table(rows, head),
+    ]
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate, write CSV and PNGs, print the RMS table (or JSON); exit 3 if a run diverged."""
+    model, p = model_and_params(args)
+    tau = check_delay(args.delay)
+    t_end = _positive(args.t_end, "--t-end")
+    rate = _positive(args.rate, "--rate")
+    bound = _positive(args.bound, "--bound")
+    check_output_folder(args.out, "simulate")
+    runs = 1 if args.no_passive else 2
+    limits.simulation(sample_count(t_end, rate), 0, runs, name=f"--t-end {t_end:g} at --rate {rate:g}")
+    check_steps(model, p, args.gain, tau, t_end, args.omega)
+    verdict = feasibility(model, p, args.gain, tau, strict=True)
+    warn_about_stability("simulate", verdict, model.kernels.GAIN_UNIT, "the response grows; simulating anyway")
+    comparison = compare(model, p, args.gain, tau, t_end=t_end, force=args.force, omega=args.omega, rate=rate,
+                         passive=not args.no_passive, bound=bound, verdict=verdict)
+    from halfcar_sym.plotting.simulation import figure_name, history_figure  # matplotlib: only when drawing
+
+    header, columns = _csv(comparison)
+    unit = model.kernels.GAIN_UNIT
+    names = [r[0] for r in table_rows(comparison)]
+    with output_folder(args.out, "simulate") as staged:
+        files = [write_csv(staged.path / "simulation.csv", header, columns)]
+        for name in names:
+            fig = history_figure(name, comparison.controlled, comparison.passive, comparison.stable, unit)
+            files.append(save_figure(fig, staged.path / figure_name(name)))
+        files = [staged.final(f) for f in files]
+    stopped = comparison.stopped_at
+    if args.json:
+        result = comparison.as_json()
+        print_json(result)
+    else:
+        print(_report(comparison, unit))
+        print("wrote " + ", ".join(str(f) for f in files))
+    if stopped is not None:
+        which = "feedback" if comparison.controlled.stopped_at is not None else "passive"
+        print(
+            f"halfcar simulate: the {which} run diverged: stopped at t = {stopped:.6g} s, where a state component "
+            f"left |y| <= {bound:g} (SI units); no RMS reported",
+            file=sys.stderr,
+        )
+        return EXIT_DIVERGED
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``simulate`` to the subcommands."""
+    parser = sub.add_parser("simulate", help="time histories and RMS table (passive against delayed feedback)")
+    parser.add_argument("--gain", type=number, required=True, metavar="G", help="feedback gain g (N/m)")
+    parser.add_argument("--delay", type=number, required=True, metavar="T", help="feedback delay tau (s)")
+    parser.add_argument("--t-end", type=number, default=T_END, metavar="S", help="duration in s (default %(default)g)")
+    parser.add_argument("--force", type=number, default=FORCE, metavar="N",
+                        help="engine force amplitude in N (default %(default)g)")
+    parser.add_argument("--omega", type=number, default=OMEGA, metavar="RAD_S",
+                        help="engine force frequency in rad/s (default %(default)g)")
+    parser.add_argument("--rate", type=number, default=DEFAULT_RATE, metavar="HZ",
+                        help="sampling rate of the histories in Hz (default %(default)g); RMS does not depend on it")
+    parser.add_argument("--bound", type=number, default=DEFAULT_BOUND, metavar="B",
+                        help="stop when a state component (m, rad, m/s, rad/s) exceeds B in size (default %(default)g)")
+    parser.add_argument("--no-passive", action="store_true", help="skip the passive (g = 0) run")
+    parser.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
+                        help="folder for simulation.csv and the figures (default %(default)s)")
+    add_model_options(parser)
+    add_json_option(parser)
+    parser.set_defaults(run=run)

@@ -1,0 +1,180 @@
+"""``halfcar sweep``: robustness of ``(g, tau)`` over sampled vehicle parameters, on dask.distributed.
+
+A thin layer over ``halfcar_sym.sweep.run``; the JSON summary is that
+API's summary.  dask and pyarrow are imported only when the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from halfcar_sym.cli.common import (
+    CliError,
+    add_json_option,
+    add_model_options,
+    check_delay,
+    model_and_params,
+    non_negative_int,
+    number,
+    positive_int,
+    positive_number,
+    print_json,
+    table,
+)
+
+DEFAULT_CONNECT_TIMEOUT = 3.0  # s
+# The API's values (halfcar_sym.sweep.run), repeated so that ``halfcar --help`` need not import scipy.stats.
+ANALYSES = ("stability", "optimise")
+DEFAULT_CHUNK = 1000
+DEFAULT_DELAY_MAX = 0.2  # s
+
+
+def _imports(fmt: str, distributed: bool) -> None:
+    """One-line errors for the optional dependencies this run needs."""
+    needed = [("pyarrow", fmt == "parquet"), ("distributed", distributed)]
+    for module, wanted in needed:
+        if wanted:
+            try:
+                __import__(module)
+            except ImportError:
+                hint = " or use --format csv" if module == "pyarrow" else ""
+                raise CliError(f"{module} is not installed: pip install 'halfcar-sym[sweep]'{hint}") from None
+
+
+def build_config(args: argparse.Namespace):
+    """The ``SweepConfig`` the options ask for (the nominal optimum is computed if no ``--gain``)."""
+    from halfcar_sym.core import limits
+    from halfcar_sym.sweep.run import SweepConfig, nominal_optimum
+    from halfcar_sym.sweep.sampling import DESIGNS, parse_vary
+
+    limits.sweep(args.samples, len(args.vary), "--samples")
+    model, p = model_and_params(args)
+    specs = parse_vary(args.vary, model, p)
+    if (args.gain is None) != (args.delay is None):
+        raise CliError("give both --gain and --delay, or neither (then the nominal optimum is used)")
+    if args.analysis == "optimise" and args.gain is not None:
+        raise CliError("--analysis optimise re-optimises (g, tau) per sample: drop --gain and --delay")
+    if args.design not in DESIGNS:  # argparse choices already check; kept for API callers
+        raise CliError(f"unknown design {args.design!r}")
+    if args.analysis == "optimise":
+        gain, delay = 0.0, 0.0
+    elif args.gain is not None:
+        gain, delay = float(args.gain), check_delay(args.delay)
+    else:
+        from halfcar_sym.response.optimise import NoFeasiblePoint
+
+        try:
+            gain, delay = nominal_optimum(model, p)
+        except NoFeasiblePoint as exc:
+            raise CliError(f"no nominal optimum to sweep at ({exc}); give --gain and --delay") from None
+    return SweepConfig(
+        model=model.name,
+        nominal=tuple(float(v) for v in p),
+        vary=specs,
+        samples=args.samples,
+        gain=gain,
+        delay=delay,
+        seed=args.seed,
+        design=args.design,
+        analysis=args.analysis,
+        chunk=args.chunk,
+        delay_max=args.delay_max,
+        fmt=args.format,
+    )
+
+
+def _print_summary(summary: dict) -> None:
+    n, k = summary["samples"], summary["stable_samples"]
+    lo, hi = summary["ci95"]
+    where = (
+        f"at g = {summary['gain']:.6g} N/m, tau = {summary['delay']:.6g} s"
+        if summary["analysis"] == "stability"
+        else "with (g, tau) re-optimised per sample"
+    )
+    print(f"sweep of {summary['model']}: {n} samples ({summary['design']}, seed {summary['seed']}) {where}")
+    what = "stable" if summary["analysis"] == "stability" else "feasible optimum"
+    print(f"{what}: {k} / {n} = {summary['stable_probability']:.4g}, 95% CI [{lo:.4g}, {hi:.4g}] "
+          f"({summary['ci_method']})")
+    if summary.get("verdict_disagreements"):
+        print(f"warning: the two stability verdicts disagree on {summary['verdict_disagreements']} samples")
+    if summary["failed_samples"]:
+        print(f"failed samples (counted as not stable): {summary['failed_samples']}")
+
+    def fmt(v: float | None) -> str:
+        return "-" if v is None else f"{v:.6g}"
+
+    print(table([[name, *(fmt(summary[name][q]) for q in ("min", "median", "max"))]
+                 for name in ("gain_bound", "spectral_abscissa")], ["", "min", "median", "max"]))
+    print(f"sensitivity ({summary['sensitivity_method']}):")
+    print(table([[name, fmt(v)] for name, v in summary["sensitivity"].items()], ["parameter", "rho"]))
+    if summary["files"]:
+        print(f"files: {len(summary['files'])} in {summary['out']}")
+    print(f"chunks: {summary['computed_chunks']} computed, {summary['skipped_chunks']} already on disk; "
+          f"{summary['seconds']:.2f} s")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the sweep; print the summary (or JSON)."""
+    from halfcar_sym.core.io import Progress
+
+    _imports(args.format, distributed=True)
+    config = build_config(args)
+    from halfcar_sym.sweep.cluster import SchedulerUnreachable, WorkerSetupError, connect
+    from halfcar_sym.sweep.run import check_folder, run_sweep
+
+    if args.out is not None:
+        check_folder(args.out, config)
+    bar = Progress(config.n_chunks, "sweep", enabled=sys.stderr.isatty())
+    try:
+        with connect(args.workers, args.scheduler, args.connect_timeout) as client:
+            result = run_sweep(config, args.out, client, progress=lambda done, total: bar.update(done))
+    except (SchedulerUnreachable, WorkerSetupError) as exc:
+        raise CliError(str(exc)) from None
+    finally:
+        bar.close()
+    summary = dict(result.summary)
+    summary["out"] = str(args.out) if args.out is not None else None
+    if args.json:
+        print_json(summary)
+    else:
+        _print_summary(summary)
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``sweep`` to the subcommands."""
+    parser = sub.add_parser(
+        "sweep",
+        help="robustness sweep over uncertain parameters on dask.distributed",
+        description="Probability of stability of (g, tau) over sampled parameters, a sensitivity ranking, "
+        "per-chunk result files (resumable).",
+    )
+    add_model_options(parser)
+    group = parser.add_argument_group("samples")
+    group.add_argument("--vary", action="append", required=True, metavar="NAME=SPEC",
+                       help="vary a parameter: +-10%%, +-ABS, LO:HI (uniform) or normal:MEAN:SD (repeatable)")
+    group.add_argument("--samples", type=positive_int, required=True, metavar="N", help="number of samples")
+    group.add_argument("--seed", type=non_negative_int, default=0, metavar="S", help="seed of the sequence (default 0)")
+    group.add_argument("--design", choices=("sobol", "lhs"), default="sobol",
+                       help="scrambled Sobol or Latin hypercube (default sobol)")
+    group = parser.add_argument_group("analysis")
+    group.add_argument("--analysis", choices=ANALYSES, default="stability", help="default %(default)s")
+    group.add_argument("--gain", type=number, metavar="G", help="gain g in N/m (default: the nominal optimum)")
+    group.add_argument("--delay", type=number, metavar="T", help="delay tau in s (default: the nominal optimum)")
+    group.add_argument("--delay-max", type=positive_number, metavar="T",
+                       help=f"window top for the stable delay intervals, s (default max({DEFAULT_DELAY_MAX}, 2 tau))")
+    group = parser.add_argument_group("execution")
+    where = group.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=positive_int, metavar="K",
+                       help="LocalCluster worker processes (default: the machine's cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="use an existing cluster, e.g. tcp://host:8786")
+    group.add_argument("--connect-timeout", type=positive_number, default=DEFAULT_CONNECT_TIMEOUT, metavar="S",
+                       help="seconds to wait for --scheduler (default %(default)s)")
+    group.add_argument("--chunk", type=positive_int, default=DEFAULT_CHUNK, metavar="M",
+                       help="samples per task and per file (default %(default)s)")
+    group = parser.add_argument_group("output")
+    group.add_argument("--out", metavar="DIR", help="folder for chunk files, summary and histograms (resumable)")
+    group.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="chunk files (default parquet)")
+    add_json_option(parser)
+    parser.set_defaults(run=run)

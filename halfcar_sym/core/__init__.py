@@ -1,0 +1,1 @@
+"""The loaded model, its parameters, the error vocabulary and atomic output files."""

@@ -1,0 +1,1 @@
+"""Every figure the commands and the report draw (matplotlib, imported only when drawing)."""

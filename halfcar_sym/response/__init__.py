@@ -1,0 +1,1 @@
+"""Frequency response, objectives and stability-constrained optimisation."""

@@ -1,0 +1,110 @@
+"""Frequency response of every output to the excitation, from the generated ``frf`` kernel.
+
+``H[k, j]`` is output ``k``'s steady-state complex amplitude per unit force
+amplitude at ``s = i w[j]``: ``X_c/F_d`` in m/N, ``Theta/F_d`` in rad/N,
+``X_e/F_d`` in m/N, accelerations in (m/s^2)/N and (rad/s^2)/N.  With the
+delayed feedback the closed-loop response is only physical when ``(g, tau)``
+is stable; otherwise it is a formal value of the transfer function on the
+imaginary axis.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from halfcar_sym.core import limits
+from halfcar_sym.core.loader import Model
+from halfcar_sym.core.params import ParameterError
+
+DEFAULT_BAND_HZ = (0.0, 10.0)
+DEFAULT_POINTS = 1001
+
+
+def check_band(band_hz: tuple[float, float]) -> tuple[float, float]:
+    """``(lo, hi)`` in Hz with ``0 <= lo < hi``, finite; else ``ParameterError``."""
+    lo, hi = (float(v) for v in band_hz)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ParameterError(f"band {lo:g} {hi:g} Hz: both ends must be finite")
+    if lo < 0 or hi <= lo:
+        raise ParameterError(f"band {lo:g} {hi:g} Hz: need 0 <= LO < HI")
+    return lo, hi
+
+
+def frequency_grid(band_hz: tuple[float, float] = DEFAULT_BAND_HZ, points: int = DEFAULT_POINTS) -> np.ndarray:
+    """``points`` equally spaced frequencies in Hz over ``band_hz``, both ends included."""
+    lo, hi = check_band(band_hz)
+    if int(points) < 2:
+        raise ParameterError(f"points {points}: need at least 2 frequencies")
+    limits.frf_points(int(points))
+    return np.linspace(lo, hi, int(points))
+
+
+def transfer_on_axis(model: Model, p: np.ndarray, g: float, tau: float, omega: np.ndarray) -> np.ndarray:
+    """Complex ``H[n_out, n_w]`` at ``s = i omega`` (omega in rad/s) from the vectorised kernel.
+
+    At a point where the characteristic function vanishes on the axis (e.g.
+    ``s = 0`` with ``g = -P(0)/Q(0)``) the value is ``nan`` there (the kernel never raises).
+    """
+    w = np.ascontiguousarray(omega, dtype=np.float64)
+    return model.kernels.frf(w, float(g), float(tau), p)
+
+
+def amplitude_db(amplitude: np.ndarray) -> np.ndarray:
+    """``20 log10(amplitude)``: dB relative to 1 SI unit per N (1 m/N, 1 rad/N); 0 gives ``-inf``."""
+    with np.errstate(divide="ignore"):
+        return 20.0 * np.log10(np.asarray(amplitude, dtype=float))
+
+
+def phase_deg(H: np.ndarray) -> np.ndarray:
+    """Phase of ``H`` in degrees, principal value in [-180, 180] (not unwrapped)."""
+    return np.degrees(np.angle(H))
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    """Every output's response on a frequency grid, at one ``(g, tau)``."""
+
+    frequency_hz: np.ndarray  # Hz
+    H: np.ndarray  # complex [n_out, n_w]
+    output_names: tuple[str, ...]
+    gain: float  # N/m
+    delay: float  # s
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Angular frequencies in rad/s."""
+        return 2.0 * np.pi * self.frequency_hz
+
+    def of(self, name: str) -> np.ndarray:
+        """Complex response of output ``name``."""
+        return self.H[self.output_names.index(name)]
+
+    def amplitude(self, name: str) -> np.ndarray:
+        """``|H|`` of output ``name`` (SI unit per N)."""
+        return np.abs(self.of(name))
+
+    def phase_deg(self, name: str) -> np.ndarray:
+        """Phase of output ``name`` in degrees, in [-180, 180]."""
+        return phase_deg(self.of(name))
+
+
+def frequency_response(
+    model: Model, p: np.ndarray, g: float, tau: float, frequency_hz: np.ndarray
+) -> FrequencyResponse:
+    """The response of every output at ``(g, tau)`` over ``frequency_hz`` (Hz)."""
+    f = np.ascontiguousarray(frequency_hz, dtype=np.float64)
+    if f.ndim != 1 or not np.all(np.isfinite(f)) or np.any(f < 0):
+        raise ParameterError("frequencies must be a 1-D array of finite values >= 0 Hz")
+    if not (math.isfinite(g) and math.isfinite(tau)) or tau < 0:
+        raise ParameterError(f"(g, tau) = ({g:g}, {tau:g}): need finite g and tau >= 0")
+    H = transfer_on_axis(model, p, g, tau, 2.0 * np.pi * f)
+    return FrequencyResponse(f, H, tuple(model.output_names), float(g), float(tau))
+
+
+def displacement_outputs(model: Model) -> tuple[str, ...]:
+    """Names of the outputs that are coordinates themselves (derivative order 0)."""
+    k = model.kernels
+    return tuple(n for n, o in zip(k.OUTPUT_NAMES, k.OUTPUT_ORDERS) if o == 0)

@@ -1,0 +1,1 @@
+"""Stability: Routh-Hurwitz, characteristic roots, crossing curves, exact charts, margins."""

@@ -1,0 +1,623 @@
+"""Exact stability charts in the ``(g, tau)`` plane by root counting (D-subdivision).
+
+For each gain: the number of roots with ``Re s >= -margin`` at ``tau = 0`` (Routh
+array of ``P + g Q``, shifted by ``margin``), then ``+-2`` (a complex pair) or
+``+-1`` (a real root, margin > 0 only) at every crossing delay up to the window's
+top.  With ``margin = 0`` the crossings come from the positive roots of the crossing
+polynomial (``halfcar_sym.stability.crossing``); with ``margin > 0`` from a 1-D search
+in ``w`` (``halfcar_sym.stability.margin``).  A root exactly on the line counts as
+unstable.
+
+The work per gain column scales with the grid, not with the delay window: the count
+in a cell comes in closed form (margin 0: how many crossing delays
+``(theta + 2 pi k) / w`` lie below it; margin > 0: the traced crossings below the
+tail frequency plus the tail's level count), the stable intervals need only the
+crossings up to a delay beyond which the count stays positive, and the crossings
+kept for the output are merged per gap between consecutive grid delays: within one
+gap, crossings with the same count change become one row that says how many it
+stands for (its delay and frequency are the first one's).  Sizes are estimated and
+checked (``halfcar_sym.core.limits``) before the work starts.
+
+Gains in the model's gain unit, delays in s, margin in 1/s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from halfcar_sym.core import limits
+from halfcar_sym.core.errors import InputError, ModelError, SizeLimitError
+from halfcar_sym.stability.crossing import (
+    TWO_PI,
+    branch_events,
+    check_gain_range,
+    column_crossings,
+    count_at,
+    crossing_polynomials,
+    crossings_before,
+    crossings_up_to,
+    decisive_events,
+    delay_independent_bound,
+    interval_horizon,
+)
+from halfcar_sym.stability.margin import (
+    EXP_TOP,
+    TAIL_TAU,
+    count_at_zero,
+    count_from_events,
+    head_events,
+    head_intervals,
+    head_steps,
+    margin_count_at,
+    margin_intervals,
+    shifted,
+    tail_data,
+    tail_event,
+    tail_levels,
+    tail_start,
+)
+from halfcar_sym.stability.polynomials import linear_combination, routh_count
+
+#: Gain columns per compiled call between progress updates.
+BLOCK = 64
+#: The margin trace may take this many times its estimated steps (plus ``TRACE_SLACK``) before it is stopped:
+#: a backstop for a pathological column; the estimate itself is what the limits check.
+TRACE_FACTOR = 100.0
+TRACE_SLACK = 1_000_000
+
+
+def _pq(model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    P, Q = model.kernels.char_coeffs(p)
+    if Q.shape[0] >= P.shape[0]:
+        raise ModelError(f"model {model.name}: deg Q >= deg P is a neutral delay equation, not handled here")
+    return P, Q
+
+
+def _check(g: float, tau: float, margin: float) -> None:
+    if not (math.isfinite(g) and math.isfinite(tau) and math.isfinite(margin)):
+        raise InputError(f"gain, delay and margin must be finite (g={g!r}, tau={tau!r}, margin={margin!r})")
+    if tau < 0 or margin < 0:
+        raise InputError(f"need tau >= 0 and margin >= 0 (tau={tau!r}, margin={margin!r})")
+
+
+# ----------------------------------------------------------------------------------------------
+# Planning: what a margin computation will take, before it is done
+
+
+@njit(cache=True)
+def _plan_margin(P, Q, gains, alpha, tau_max, w_top):
+    """Per gain: the head's admissible intervals (padded, with their number), estimated trace steps, and the
+    tail's crossing count up to ``tau_max``."""
+    Ps, Qs = shifted(P, Q, alpha)
+    n_g = gains.shape[0]
+    intervals = np.zeros((n_g, 2 * Ps.shape[0] + 1, 2))
+    n_iv = np.zeros(n_g, dtype=np.int64)
+    steps = np.zeros(n_g)
+    tail_total = np.zeros(n_g)
+    for i in range(n_g):
+        g = gains[i]
+        if g == 0.0 or tau_max <= 0.0:
+            continue
+        iv = head_intervals(Ps, Qs, g, alpha, tau_max, w_top)
+        n_iv[i] = iv.shape[0]
+        intervals[i, : iv.shape[0]] = iv
+        steps[i] = head_steps(Ps, Qs, g, alpha, iv)
+        tail_total[i] = tail_levels(Ps, Qs, g, alpha, tail_data(Ps, Qs, g, alpha, w_top), tau_max)
+    return intervals, n_iv, steps, tail_total
+
+
+def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float, tau_max: float):
+    """``(w_top, intervals, n_intervals, steps, tail crossings)`` per gain; ``SizeLimitError`` if a count
+    cannot be held exactly."""
+    if 2.0 * margin * tau_max > EXP_TOP:  # e^{alpha tau} beyond a float: the count is astronomic
+        limits.chart_count(math.inf, margin, tau_max)
+    w_top = float(tail_start(P, Q, float(margin)))
+    intervals, n_iv, steps, tail_total = _plan_margin(P, Q, gains, float(margin), float(tau_max), w_top)
+    if gains.size:
+        limits.chart_count(2.0 * float(tail_total.max()), margin, tau_max)
+    return w_top, intervals, n_iv, steps, tail_total
+
+
+def _budget(steps: float) -> int:
+    return int(TRACE_FACTOR * steps) + TRACE_SLACK
+
+
+def _trace_too_long(g: float, margin: float, budget: int) -> SizeLimitError:
+    return SizeLimitError(
+        f"margin {margin:g} 1/s at gain {g:g}: the crossing trace needed more than {budget} steps "
+        f"(about {budget * limits.SECONDS_PER_TRACE_STEP:.3g} s)"
+    )
+
+
+def unstable_count(model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> int:
+    """Number of characteristic roots with ``Re s >= -margin`` at gain ``g``, delay ``tau`` (s), by D-subdivision."""
+    _check(g, tau, margin)
+    P, Q = _pq(model, p)
+    check_gain_range(P, Q, g)
+    if margin == 0.0:
+        return int(count_at(P, Q, float(g), float(tau)))
+    gains = np.array([float(g)])
+    w_top, _, _, steps, _ = _margin_plan(P, Q, gains, float(margin), float(tau))
+    limits.check_time(f"margin {margin:g} 1/s at gain {g:g}", float(steps[0]) * limits.SECONDS_PER_TRACE_STEP)
+    count = int(margin_count_at(P, Q, float(g), float(margin), float(tau), w_top, _budget(steps[0])))
+    if count < 0:
+        raise _trace_too_long(g, margin, _budget(steps[0]))
+    return count
+
+
+def is_stable(model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> bool:
+    """Whether every characteristic root has ``Re s < -margin`` (margin in 1/s)."""
+    return unstable_count(model, p, g, tau, margin) == 0
+
+
+# ----------------------------------------------------------------------------------------------
+# Stable intervals from crossing events
+
+
+@njit(cache=True)
+def _intervals(n0, taus, changes, lo, hi):
+    """Rows ``(a, b)``: delay intervals inside ``[lo, hi]`` where the count is 0 (see ``intervals_from_events``)."""
+    out = np.empty((taus.shape[0] + 1, 2))
+    n_out = 0
+    count = n0
+    start = 0.0
+    i = 0
+    n = taus.shape[0]
+    while True:
+        end = taus[i] if i < n else math.inf
+        if count == 0:
+            a, b = max(start, lo), min(end, hi)
+            if a < b or (a == b and lo == hi):
+                out[n_out, 0] = a
+                out[n_out, 1] = b
+                n_out += 1
+        if end >= hi:
+            break
+        while i < n and taus[i] == end:
+            count += changes[i]
+            i += 1
+        start = end
+    return out[:n_out]
+
+
+def intervals_from_events(
+    n0: int, taus: np.ndarray, changes: np.ndarray, lo: float, hi: float
+) -> list[tuple[float, float]]:
+    """Delay intervals inside ``[lo, hi]`` where the count is 0, from the ``tau = 0`` count and sorted events.
+
+    Interval ends are event delays (exact) or the window's ends.  A point where a
+    root sits on the line is unstable, so intervals are open at event ends.
+    """
+    taus = np.ascontiguousarray(taus, dtype=np.float64)
+    changes = np.ascontiguousarray(changes, dtype=np.int64)
+    rows = _intervals(np.int64(n0), taus, changes, float(lo), float(hi))
+    return [(float(a), float(b)) for a, b in rows]
+
+
+@njit(cache=True)
+def _axis_intervals(P, Q, pp, qq, g, lo, hi):
+    """Stable intervals in ``[lo, hi]`` of one gain, margin 0, from the crossings up to the horizon."""
+    n0, taus, _, changes = decisive_events(P, Q, pp, qq, g, hi)
+    return _intervals(n0, taus, changes, lo, hi)
+
+
+@njit(cache=True)
+def _margin_column_intervals(P, Q, g, alpha, lo, hi, w_top, max_steps):
+    """Stable intervals in ``[lo, hi]`` of one gain with a margin, and the trace's steps (-1: it ran out)."""
+    Ps, Qs = shifted(P, Q, alpha)
+    n0 = count_at_zero(Ps, Qs, g)
+    iv = head_intervals(Ps, Qs, g, alpha, hi, w_top)
+    taus, _, changes, steps = head_events(Ps, Qs, g, alpha, hi, iv, max_steps)
+    tail = tail_data(Ps, Qs, g, alpha, w_top)
+    return margin_intervals(Ps, Qs, g, alpha, n0, taus, changes, tail, lo, hi), steps
+
+
+def stable_delay_intervals(
+    model, p: np.ndarray, g: float, tau_max: float, margin: float = 0.0
+) -> list[tuple[float, float]]:
+    """Delay intervals in ``[0, tau_max]`` (s) on which every root has ``Re s < -margin``; exact crossing ends."""
+    _check(g, tau_max, margin)
+    P, Q = _pq(model, p)
+    check_gain_range(P, Q, g)
+    if margin == 0.0:
+        pp, qq = crossing_polynomials(P, Q)
+        rows = _axis_intervals(P, Q, pp, qq, float(g), 0.0, float(tau_max))
+        return [(float(a), float(b)) for a, b in rows]
+    w_top, _, _, plan_steps, _ = _margin_plan(P, Q, np.array([float(g)]), float(margin), float(tau_max))
+    steps = float(plan_steps[0])
+    limits.check_time(f"margin {margin:g} 1/s at gain {g:g}", steps * limits.SECONDS_PER_TRACE_STEP)
+    rows, used = _margin_column_intervals(P, Q, float(g), float(margin), 0.0, float(tau_max), w_top, _budget(steps))
+    if used < 0:
+        raise _trace_too_long(g, margin, _budget(steps))
+    return [(float(a), float(b)) for a, b in rows]
+
+
+# ----------------------------------------------------------------------------------------------
+# Chart columns
+
+
+@njit(cache=True)
+def _append(buf, n, values):
+    """``buf`` (rows x k, float) with room for one more row, the row written at ``n``."""
+    if n >= buf.shape[0]:
+        new = np.empty((2 * buf.shape[0] + 16, buf.shape[1]))
+        new[:n] = buf[:n]
+        buf = new
+    for k in range(buf.shape[1]):
+        buf[n, k] = values[k]
+    return buf, n + 1
+
+
+@njit(cache=True)
+def _change_of(slot):
+    return (2, -2, 1, -1)[slot]
+
+
+@njit(cache=True)
+def _emit_gap(rows, n_rows, first_t, first_w, counts):
+    """Append the merged rows ``(delay, frequency, change, events)`` of one gap, by delay."""
+    left = 0
+    for k in range(4):
+        if counts[k] > 0.0:
+            left += 1
+    while left > 0:
+        best = -1
+        for k in range(4):
+            if counts[k] > 0.0 and (best < 0 or first_t[k] < first_t[best]):
+                best = k
+        if n_rows >= rows.shape[0]:
+            new = np.empty((2 * rows.shape[0] + 16, 4))
+            new[:n_rows] = rows[:n_rows]
+            rows = new
+        rows[n_rows, 0] = first_t[best]
+        rows[n_rows, 1] = first_w[best]
+        rows[n_rows, 2] = _change_of(best)
+        rows[n_rows, 3] = counts[best]
+        n_rows += 1
+        counts[best] = 0.0
+        left -= 1
+    return rows, n_rows
+
+
+@njit(cache=True)
+def _slot(change):
+    if change == 2:
+        return 0
+    if change == -2:
+        return 1
+    return 2 if change == 1 else 3
+
+
+@njit(cache=True)
+def _axis_column(P, Q, pp, qq, g, delays, counts_row, rows, n_rows):
+    """Margin 0, one gain: counts at ``delays`` (ascending) in closed form, merged rows and stable intervals.
+
+    Returns ``(n0, events, rows, n_rows, intervals)``; the intervals need only the crossings
+    up to ``interval_horizon``.
+
+    A frequency's closed forms are evaluated again only at a cell that reached its next
+    crossing delay (or sat on one), so a cell costs a comparison per frequency.
+    """
+    n = pp.shape[0]
+    omega = np.empty(n)
+    theta = np.empty(n)
+    change = np.empty(n, dtype=np.int64)
+    m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
+    n0 = routh_count(linear_combination(P, Q, g))
+    done = np.zeros(m)  # crossings with delay <= the current grid delay
+    passed = np.zeros(m)  # crossings the count has passed there (a stabilising one only after it)
+    next_t = theta[:m] / omega[:m]
+    first_t = np.empty(4)
+    first_w = np.empty(4)
+    counts = np.zeros(4)
+    for j in range(delays.shape[0]):
+        t = delays[j]
+        total = n0
+        any_new = False
+        for b in range(m):
+            if change[b] == 0:
+                continue
+            if t >= next_t[b] or passed[b] != done[b]:
+                k = crossings_up_to(omega[b], theta[b], t)
+                if k > done[b]:
+                    s = _slot(change[b])
+                    if not any_new:
+                        first_t[:] = math.inf
+                        any_new = True
+                    counts[s] += k - done[b]
+                    tk = (theta[b] + TWO_PI * done[b]) / omega[b]
+                    if tk < first_t[s]:
+                        first_t[s] = tk
+                        first_w[s] = omega[b]
+                    done[b] = k
+                next_t[b] = (theta[b] + TWO_PI * done[b]) / omega[b]
+                passed[b] = crossings_before(omega[b], theta[b], change[b], t)
+            total += change[b] * np.int64(passed[b])
+        counts_row[j] = total
+        if any_new:
+            rows, n_rows = _emit_gap(rows, n_rows, first_t, first_w, counts)
+    lo, hi = delays[0], delays[delays.shape[0] - 1]
+    top = min(hi, interval_horizon(n0, omega, theta, change, m))
+    taus, _, chs = branch_events(omega, theta, change, m, top)
+    return n0, done.sum(), rows, n_rows, _intervals(n0, taus, chs, lo, hi)
+
+
+@njit(cache=True)
+def _margin_column(P, Q, Ps, Qs, g, alpha, delays, w_top, iv, max_steps, counts_row, rows, n_rows):
+    """Margin > 0, one gain: counts at ``delays`` (ascending), merged rows and stable intervals.
+
+    Returns ``(n0, events, steps, rows, n_rows, intervals)``; ``steps < 0``: the trace ran out.
+    """
+    n0 = count_at_zero(Ps, Qs, g)
+    nd = delays.shape[0]
+    lo, hi = delays[0], delays[nd - 1]
+    taus, ws, chs, steps = head_events(Ps, Qs, g, alpha, hi, iv, max_steps)
+    if steps < 0:
+        return n0, 0.0, steps, rows, n_rows, np.empty((0, 2))
+    tail = tail_data(Ps, Qs, g, alpha, w_top)
+    first_t = np.empty(4)
+    first_w = np.empty(4)
+    counts = np.empty(4)
+    e = 0
+    n_ev = taus.shape[0]
+    head_sum = 0  # changes of the head crossings with delay <= the current grid delay
+    done = 0.0
+    for j in range(nd):
+        t = delays[j]
+        levels = tail_levels(Ps, Qs, g, alpha, tail, t) if t >= tail[TAIL_TAU] else 0.0
+        if (e < n_ev and taus[e] <= t) or levels > done:
+            first_t[:] = math.inf
+            counts[:] = 0.0
+            while e < n_ev and taus[e] <= t:
+                s = _slot(chs[e])
+                counts[s] += 1.0
+                if taus[e] < first_t[s]:
+                    first_t[s] = taus[e]
+                    first_w[s] = ws[e]
+                head_sum += chs[e]
+                e += 1
+            if levels > done:
+                tk, wk = tail_event(Ps, Qs, g, alpha, tail, done + 1.0)
+                counts[0] += levels - done
+                if tk < first_t[0]:
+                    first_t[0] = tk
+                    first_w[0] = wk
+                done = levels
+            rows, n_rows = _emit_gap(rows, n_rows, first_t, first_w, counts)
+        at_t = 0  # a stabilising crossing exactly at t counts only after it
+        k = e - 1
+        while k >= 0 and taus[k] == t:
+            if chs[k] < 0:
+                at_t += chs[k]
+            k -= 1
+        counts_row[j] = n0 + head_sum - at_t + 2 * np.int64(levels)
+    found = margin_intervals(Ps, Qs, g, alpha, n0, taus, chs, tail, lo, hi)
+    return n0, n_ev + done, steps, rows, n_rows, found
+
+
+@njit(cache=True)
+def _axis_block(P, Q, gains, delays, counts, n0, totals, starts, rows, n_rows, iv_starts, ivs, n_ivs):
+    """Margin 0: a block of gain columns (delays ascending); the row and interval buffers grow as needed."""
+    pp, qq = crossing_polynomials(P, Q)
+    for i in range(gains.shape[0]):
+        n0[i], totals[i], rows, n_rows, found = _axis_column(P, Q, pp, qq, gains[i], delays, counts[i], rows, n_rows)
+        starts[i + 1] = n_rows
+        for row in found:
+            ivs, n_ivs = _append(ivs, n_ivs, row)
+        iv_starts[i + 1] = n_ivs
+    return rows, n_rows, ivs, n_ivs
+
+
+@njit(cache=True)
+def _margin_block(P, Q, gains, delays, alpha, w_top, head, n_head, budgets, counts, n0, totals, starts, rows,
+                  n_rows, iv_starts, ivs, n_ivs):
+    """Margin > 0: a block of gain columns (``head``, ``n_head``: their admissible intervals from the plan);
+    returns the index of a column whose trace ran out (-1: none)."""
+    Ps, Qs = shifted(P, Q, alpha)
+    for i in range(gains.shape[0]):
+        base, total, steps, rows, n_rows, found = _margin_column(
+            P, Q, Ps, Qs, gains[i], alpha, delays, w_top, head[i, : n_head[i]], budgets[i], counts[i], rows, n_rows
+        )
+        if steps < 0:
+            return i, rows, n_rows, ivs, n_ivs
+        n0[i], totals[i] = base, total
+        starts[i + 1] = n_rows
+        for row in found:
+            ivs, n_ivs = _append(ivs, n_ivs, row)
+        iv_starts[i + 1] = n_ivs
+    return -1, rows, n_rows, ivs, n_ivs
+
+
+@njit(cache=True)
+def _plan_axis(P, Q, gains, lo, hi, n_delays):
+    """Margin 0, per gain: crossings up to ``hi`` (what the rows merge) and those the intervals need."""
+    pp, qq = crossing_polynomials(P, Q)
+    n = pp.shape[0]
+    omega = np.empty(n)
+    theta = np.empty(n)
+    change = np.empty(n, dtype=np.int64)
+    rows = np.zeros(gains.shape[0])
+    needed = np.zeros(gains.shape[0])
+    for i in range(gains.shape[0]):
+        m = column_crossings(P, Q, pp, qq, gains[i], omega, theta, change)
+        n0 = routh_count(linear_combination(P, Q, gains[i]))
+        top = min(hi, interval_horizon(n0, omega, theta, change, m))
+        total = 0.0
+        for b in range(m):
+            if change[b] != 0:
+                total += crossings_up_to(omega[b], theta[b], hi)
+                needed[i] += crossings_up_to(omega[b], theta[b], top)
+        rows[i] = min(total, 2.0 * n_delays)
+    return rows, needed
+
+
+@dataclass(frozen=True)
+class ChartResult:
+    """Unstable-root counts per ``(gain, delay)`` cell, the crossings the grid resolves, the exact stable intervals.
+
+    Column ``i``'s crossing rows are ``event_delay[event_start[i]:event_start[i+1]]`` (sorted, s),
+    with frequencies (rad/s), count changes (+-2 pair, +-1 real root) and ``event_count``: how
+    many crossings of that change inside one gap between consecutive grid delays the row
+    stands for (1: one exact crossing; its delay and frequency are the first one's).
+    ``events_total[i]`` is the number of crossings of column ``i`` up to the window's top.
+    Column ``i``'s stable intervals are ``interval_lo/hi[interval_start[i]:interval_start[i+1]]``
+    (s, exact crossing ends or the window's ends).
+    """
+
+    gains: np.ndarray
+    delays: np.ndarray
+    counts: np.ndarray  # (n_gains, n_delays), roots with Re s >= -margin
+    margin: float
+    count_at_zero: np.ndarray  # (n_gains,), at tau = 0
+    event_start: np.ndarray
+    event_delay: np.ndarray
+    event_frequency: np.ndarray
+    event_change: np.ndarray
+    event_count: np.ndarray
+    events_total: np.ndarray
+    interval_start: np.ndarray
+    interval_lo: np.ndarray
+    interval_hi: np.ndarray
+    delay_independent_gain: float | None  # margin 0: no crossing for |g| below it
+    delay_independent_frequency: float | None
+
+    @property
+    def stable(self) -> np.ndarray:
+        """Boolean grid: every root has ``Re s < -margin``."""
+        return self.counts == 0
+
+    @property
+    def stable_fraction(self) -> float:
+        """Fraction of the grid's cells that are stable."""
+        return float(np.mean(self.counts == 0)) if self.counts.size else 0.0
+
+    @property
+    def merged_events(self) -> int:
+        """Crossings not listed one by one (merged into a row with others of its gap)."""
+        return int(np.sum(self.event_count) - self.event_count.size)
+
+    def column_events(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(delays, frequencies, changes)`` of the crossing rows of gain column ``i``."""
+        a, b = self.event_start[i], self.event_start[i + 1]
+        return self.event_delay[a:b], self.event_frequency[a:b], self.event_change[a:b]
+
+    def stable_delay_intervals(self, i: int) -> list[tuple[float, float]]:
+        """Stable delay intervals of gain column ``i`` inside the window ``[min(delays), max(delays)]``."""
+        a, b = self.interval_start[i], self.interval_start[i + 1]
+        return [(float(lo), float(hi)) for lo, hi in zip(self.interval_lo[a:b], self.interval_hi[a:b])]
+
+
+def _check_grid(gains: np.ndarray, delays: np.ndarray, margin: float) -> None:
+    if gains.ndim != 1 or delays.ndim != 1:
+        raise InputError("gains and delays must be 1-D arrays")
+    if not (np.all(np.isfinite(gains)) and np.all(np.isfinite(delays)) and math.isfinite(margin)):
+        raise InputError("gains, delays and margin must be finite")
+    if delays.size and delays.min() < 0 or margin < 0:
+        raise InputError("delays and margin must be >= 0")
+    limits.chart_cells(gains.size, delays.size, f"a {gains.size} x {delays.size} chart")
+
+
+def chart(
+    model,
+    p: np.ndarray,
+    gains: np.ndarray,
+    delays: np.ndarray,
+    margin: float = 0.0,
+    *,
+    progress: Callable[[int], None] | None = None,
+) -> ChartResult:
+    """Unstable-root count (``Re s >= -margin``) in every cell of the ``gains x delays`` grid, and crossing data.
+
+    The sizes are estimated first and ``SizeLimitError`` raised beyond ``halfcar_sym.core.limits``.
+    ``progress(done_columns)`` is called between blocks of columns if given.
+    """
+    gains = np.ascontiguousarray(gains, dtype=np.float64)
+    delays = np.ascontiguousarray(delays, dtype=np.float64)
+    margin = float(margin)
+    _check_grid(gains, delays, margin)
+    P, Q = _pq(model, p)
+    if gains.size:
+        check_gain_range(P, Q, float(np.max(np.abs(gains))))
+    order = np.argsort(delays, kind="mergesort")
+    sorted_delays = np.ascontiguousarray(delays[order])
+    n_g, n_d = gains.size, delays.size
+    counts_sorted = np.zeros((n_g, n_d), dtype=np.int64)
+    n0 = np.zeros(n_g, dtype=np.int64)
+    totals = np.zeros(n_g)
+    starts = np.zeros(n_g + 1, dtype=np.int64)
+    iv_starts = np.zeros(n_g + 1, dtype=np.int64)
+    rows = np.empty((4 * n_g + 16, 4))
+    ivs = np.empty((2 * n_g + 16, 2))
+    n_rows = n_ivs = 0
+    if n_d and n_g:
+        lo, hi = float(sorted_delays[0]), float(sorted_delays[-1])
+        request = f"a {n_g} x {n_d} chart up to delay {hi:g} s" + (f" with margin {margin:g} 1/s" if margin else "")
+        if margin == 0.0:
+            row_est, needed = _plan_axis(P, Q, gains, lo, hi, n_d)
+            limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * needed.sum() + n_g), 0.0, request)
+        else:
+            w_top, head, n_head, steps, tail_total = _margin_plan(P, Q, gains, margin, hi)
+            row_est = np.minimum(steps + tail_total, 3.0 * n_d + 1.0)
+            limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * np.minimum(steps, n_d).sum() + n_g),
+                              float(steps.sum()), request)
+            budgets = np.array([_budget(s) for s in steps], dtype=np.int64)
+        for a in range(0, n_g, BLOCK):
+            b = min(a + BLOCK, n_g)
+            if margin == 0.0:
+                rows, n_rows, ivs, n_ivs = _axis_block(
+                    P, Q, gains[a:b], sorted_delays, counts_sorted[a:b], n0[a:b], totals[a:b], starts[a : b + 1],
+                    rows, n_rows, iv_starts[a : b + 1], ivs, n_ivs,
+                )
+            else:
+                bad, rows, n_rows, ivs, n_ivs = _margin_block(
+                    P, Q, gains[a:b], sorted_delays, margin, w_top, head[a:b], n_head[a:b], budgets[a:b],
+                    counts_sorted[a:b], n0[a:b], totals[a:b], starts[a : b + 1], rows, n_rows,
+                    iv_starts[a : b + 1], ivs, n_ivs,
+                )
+                if bad >= 0:
+                    raise _trace_too_long(float(gains[a + bad]), margin, int(budgets[a + bad]))
+            if progress is not None:
+                progress(b)
+    if np.all(order == np.arange(n_d)):
+        counts = counts_sorted
+    else:
+        counts = np.empty_like(counts_sorted)
+        counts[:, order] = counts_sorted
+    if margin == 0.0:
+        di_gain, di_freq = (float(v) for v in delay_independent_bound(P, Q))
+    else:
+        di_gain = di_freq = None
+    return ChartResult(
+        gains=gains,
+        delays=delays,
+        counts=counts,
+        margin=margin,
+        count_at_zero=n0,
+        event_start=starts,
+        event_delay=rows[:n_rows, 0].copy(),
+        event_frequency=rows[:n_rows, 1].copy(),
+        event_change=rows[:n_rows, 2].astype(np.int64),
+        event_count=rows[:n_rows, 3].astype(np.int64),
+        events_total=totals.astype(np.int64),
+        interval_start=iv_starts,
+        interval_lo=ivs[:n_ivs, 0].copy(),
+        interval_hi=ivs[:n_ivs, 1].copy(),
+        delay_independent_gain=di_gain,
+        delay_independent_frequency=di_freq,
+    )
+
+
+__all__ = [
+    "ChartResult",
+    "chart",
+    "count_from_events",
+    "intervals_from_events",
+    "is_stable",
+    "stable_delay_intervals",
+    "unstable_count",
+]

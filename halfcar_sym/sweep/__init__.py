@@ -1,0 +1,1 @@
+"""Robustness sweeps: sampling, per-chunk work, the Dask driver, files and summaries."""

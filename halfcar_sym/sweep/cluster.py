@@ -1,0 +1,185 @@
+"""The dask.distributed side of a sweep: the cluster, the per-worker warm-up, chunks in flight.
+
+A ``LocalCluster`` is started with one thread per worker process and
+``NUMBA_NUM_THREADS=1`` (and single-threaded BLAS) in each worker's
+environment, so ``K`` workers use ``K`` cores and no more.  On an existing
+cluster (``scheduler=ADDRESS``) nothing about the cluster is changed; the
+warm-up plugin sets numba's thread count to 1 in each worker it runs on.
+
+``map_chunks`` keeps a bounded window of chunk tasks in flight and yields each
+result as it finishes.  A worker that dies is replaced (by its nanny); the
+scheduler reruns its tasks elsewhere, and every chunk's result is yielded
+exactly once, whatever ran twice.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import signal
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+from distributed import Client, LocalCluster, WorkerPlugin, as_completed
+
+#: Environment of every LocalCluster worker process: one thread for numba and BLAS.
+WORKER_ENV = {
+    "NUMBA_NUM_THREADS": "1",
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+}
+
+
+class SchedulerUnreachable(OSError):
+    """The scheduler at the given address did not answer within the connect timeout."""
+
+
+class WorkerSetupError(RuntimeError):
+    """The cluster's workers could not load halfcar-sym's kernels (e.g. the package is not installed there)."""
+
+
+class WarmKernels(WorkerPlugin):
+    """Per worker, once (and again on a replacement worker): one thread, kernels compiled or loaded."""
+
+    name = "halfcar-sweep-warm-kernels"
+
+    def __init__(self, model: str, analysis: str, gain: float, delay: float, delay_max: float) -> None:
+        self.model, self.analysis = model, analysis
+        self.gain, self.delay, self.delay_max = gain, delay, delay_max
+
+    def setup(self, worker: Any = None) -> None:
+        import numba
+
+        numba.set_num_threads(1)
+        from halfcar_sym.sweep.run import warm_up
+
+        warm_up(self.model, self.analysis, self.gain, self.delay, self.delay_max)
+
+
+def dask_setup(worker: Any = None) -> None:
+    """Preload of every LocalCluster worker: ignore Ctrl-C.
+
+    Ctrl-C in a terminal reaches the whole process group; the command that
+    started the cluster handles it and shuts the workers down, so they need
+    not (and would only print tracebacks).  Preloads run in the worker
+    process's main thread, where a signal handler can be set.
+    """
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def connect(workers: int | None = None, scheduler: str | None = None, timeout: float = 5.0) -> Iterator[Client]:
+    """A client of an existing scheduler (``scheduler``) or of a LocalCluster with ``workers`` processes.
+
+    The LocalCluster is started here and shut down on exit; an existing cluster
+    is left running.  ``SchedulerUnreachable`` if ``scheduler`` does not answer
+    within ``timeout`` seconds.
+    """
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout=timeout, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise SchedulerUnreachable(
+                f"cannot reach the scheduler at {scheduler} within {timeout:g} s: {reason}"
+            ) from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        scheduler_kwargs={"dashboard_address": ":0"},  # HTTP endpoint on a free port (no clash on 8787)
+        silence_logs=logging.ERROR,
+        env=dict(WORKER_ENV),
+        preload=[__name__],
+    )
+    try:
+        client = Client(cluster, set_as_default=False)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+def warm_workers(client: Client, plugin: WarmKernels) -> None:
+    """Register the warm-up plugin (it runs on every worker now and on every worker that joins later)."""
+    try:
+        client.register_plugin(plugin)
+    except Exception as exc:  # whatever a worker raised while importing or running the kernels
+        with contextlib.suppress(Exception):
+            client.unregister_worker_plugin(plugin.name)
+        raise WorkerSetupError(
+            f"the cluster's workers could not run the {plugin.model} kernels ({type(exc).__name__}: {exc}); "
+            "is halfcar-sym installed on them?"
+        ) from None
+
+
+def total_threads(client: Client) -> int:
+    """Worker threads in the cluster now (at least 1)."""
+    return max(1, sum(client.nthreads().values()))
+
+
+def map_chunks(
+    client: Client,
+    fn: Callable[..., Any],
+    tasks: Iterable[tuple[int, tuple]],
+    prefix: str,
+    window: int | None = None,
+) -> Iterator[tuple[int, Any]]:
+    """Run ``fn(*args)`` for each ``(index, args)`` on the cluster; yield ``(index, result)`` as they finish.
+
+    At most ``window`` tasks (default: twice the cluster's threads, at least 4)
+    are in flight; task keys are ``f"{prefix}-{index:06d}"`` (make ``prefix`` unique per run).  Unfinished tasks are
+    cancelled if the caller stops early.
+    """
+    window = window or max(4, 2 * total_threads(client))
+    pending = iter(tasks)
+    live: dict[str, tuple[int, Any]] = {}
+    running = as_completed(loop=client.loop)
+
+    def submit_next() -> bool:
+        try:
+            index, args = next(pending)
+        except StopIteration:
+            return False
+        future = client.submit(fn, *args, key=f"{prefix}-{index:06d}")
+        live[future.key] = (index, future)
+        running.add(future)
+        return True
+
+    for _ in range(window):
+        if not submit_next():
+            break
+    try:
+        for future in running:
+            index, _ = live.pop(future.key)
+            result = future.result()
+            future.release()
+            yield index, result
+            submit_next()
+    finally:
+        if live:
+            client.cancel([future for _, future in live.values()])
+
+__all__ = [
+    "WORKER_ENV",
+    "SchedulerUnreachable",
+    "WarmKernels",
+    "WorkerSetupError",
+    "connect",
+    "map_chunks",
+    "total_threads",
+    "warm_workers",
+]

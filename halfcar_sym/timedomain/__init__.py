@@ -1,0 +1,1 @@
+"""Time domain: the delay-equation integrator and simulations."""

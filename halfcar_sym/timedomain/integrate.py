@@ -1,0 +1,397 @@
+"""Fixed-step RK4 for the linear constant-delay system y' = A0 y + A1 y(t - tau) + B F cos(omega t).
+
+Method.  The step is an integer fraction of the delay, ``h = tau / m``, so the
+delayed argument of every Runge-Kutta stage, ``t_n + c_i h - tau``, is the same
+stage of step ``n - m``.  The delayed term of stage ``i`` is therefore the
+stored *stage value* ``Y_{n-m,i}`` itself: no interpolation at all.  This is
+exactly classical RK4 applied to the method-of-steps ODE (the chain
+``z_k(s) = y(s + k tau)`` on ``[0, tau]``), so the method keeps its full order 4
+in spite of the derivative jumps at ``t = 0, tau, 2 tau, ...``, which all fall on
+grid points.  With ``tau = 0`` the delayed term is the current state (the ODE
+``y' = (A0 + A1) y + B u``).
+
+Outputs ``z = Cy y + Cd y'`` (a displacement is a row of ``Cy``, an acceleration a
+row of ``Cd`` acting on the right-hand side, never a difference quotient).  The
+integrals ``int z_k^2 dt`` are carried as extra quadrature states by the same RK
+stages, so the continuous RMS has the integrator's order and does not depend on
+the output rate.  Output samples off the grid use the cubic Hermite interpolant
+of ``(y_n, y'_n, y_{n+1}, y'_{n+1})`` (error O(h^4), like the method), with
+``y'`` at the sample taken from the right-hand side at the interpolated current
+and delayed states.  A final step shorter than ``h`` (when ``t_end`` is not a
+multiple of ``h``) takes its delayed stages from that interpolant.
+
+The kernels take plain arrays only (no jitted functions as arguments), so
+numba's cache serves every later process.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from halfcar_sym.core.errors import InputError
+
+#: Classical RK4 nodes (stages 2 and 3 share c = 1/2 but have different stage values).
+RK4_C = (0.0, 0.5, 0.5, 1.0)
+#: Order of the method (global error O(h^4)).
+ORDER = 4
+#: Default accuracy knob: the step is at most ``STEP_FACTOR / lambda_ref`` (see ``default_step``).
+STEP_FACTOR = 0.02
+
+
+@njit(cache=True, inline="always")
+def _hermite_coeffs(h, theta):
+    """Weights of (y0, f0, y1, f1) in the cubic Hermite interpolant on a step of length h at fraction theta."""
+    t2 = theta * theta
+    t3 = t2 * theta
+    return 2.0 * t3 - 3.0 * t2 + 1.0, (t3 - 2.0 * t2 + theta) * h, 3.0 * t2 - 2.0 * t3, (t3 - t2) * h
+
+
+@njit(cache=True, inline="always")
+def _past_dense(j, theta, h, m, grid_y, grid_f, hist_y, hist_f, out):
+    """Delayed components at t_j + theta h of a past step j (j < 0: the history grid), by cubic Hermite."""
+    a, b, c, d = _hermite_coeffs(h, theta)
+    if j < 0:
+        for r in range(out.shape[0]):
+            out[r] = a * hist_y[j + m, r] + b * hist_f[j + m, r] + c * hist_y[j + m + 1, r] + d * hist_f[j + m + 1, r]
+    else:
+        size = grid_y.shape[0]
+        i0 = j % size
+        i1 = (j + 1) % size
+        for r in range(out.shape[0]):
+            out[r] = a * grid_y[i0, r] + b * grid_f[i0, r] + c * grid_y[i1, r] + d * grid_f[i1, r]
+
+
+@njit(cache=True, inline="always")
+def _apply(MT, v, w):
+    """w = M v for M stored transposed (MT = M^T), as column updates (2-D indexing: no row views)."""
+    for r in range(w.shape[0]):
+        w[r] = 0.0
+    for j in range(v.shape[0]):
+        vj = v[j]
+        for r in range(w.shape[0]):
+            w[r] += MT[j, r] * vj
+
+
+@njit(cache=True)
+def rk4_dde(MT, MT_last, A0, A1c, B, Gy, Gd, gb, dcols, force, omega, h, m, n_steps, h_last, y0, hist_stage, hist_y,
+            hist_f, out_t, bound, out_z, out_y, sq):
+    """Integrate y' = A0 y + A1 y(t - m h) + B force cos(omega t) by RK4 with step h (see the module doc).
+
+    One RK4 step is the linear map ``w = M v`` of ``step_matrix`` (``MT`` = its transpose;
+    ``MT_last`` that of the final step of length ``h_last``, 0 for none).  ``A1c``: the
+    columns ``dcols`` of A1, the state components the delayed term reads (none for
+    ``m = 0``, where the caller folds A1 into A0).  ``y0``: the state at t = 0.  History of
+    the delayed components, ``j = -m .. 0``: ``hist_stage[j + m, i]`` = phi(t_j + c_i h)
+    (j < 0), ``hist_y[j + m]`` = phi(t_j), ``hist_f[j + m]`` = phi'(t_j) (left derivative
+    at 0).  Samples at the sorted times ``out_t`` go to ``out_y`` (states, cubic Hermite)
+    and ``out_z`` (outputs ``Gy y + Gd y_delayed + gb u``, i.e. ``Cy y + Cd y'`` with
+    ``y'`` from the right-hand side); ``sq[k]`` receives ``int z_k^2 dt``.  Returns
+    ``(samples written, time reached, stopped)``; ``stopped`` when the state left
+    ``|y_r| <= bound`` or stopped being finite, at the time reached (no sample is
+    written from that step).
+    """
+    n = y0.shape[0]
+    nd = dcols.shape[0]
+    nz = sq.shape[0]
+    n_out = out_t.shape[0]
+    # Offsets in v = [y, D1, D2, D3, D4, D1', u0, u_mid, u_end] and w = [y1, f1[dcols], Y2c, Y3c, Y4c, z1..z4].
+    i_d = n
+    i_u = n + 5 * nd
+    o_f = n
+    o_s = n + nd
+    o_z = n + 4 * nd
+    stage_ring = np.zeros((max(m, 1), 4, nd))
+    for j in range(m):
+        for i in range(4):
+            for r in range(nd):
+                stage_ring[j, i, r] = hist_stage[j, i, r]
+    grid_y = np.zeros((m + 2, nd))
+    grid_f = np.zeros((m + 2, nd))
+    v = np.zeros(MT.shape[0])
+    w = np.zeros(MT.shape[1])
+    fa = np.zeros(n)
+    fb = np.zeros(n)
+    yi = np.zeros(n)
+    di = np.zeros(nd)
+    for k in range(nz):
+        sq[k] = 0.0
+    for r in range(n):
+        v[r] = y0[r]
+    # f_0[dcols] = y'(0+) of the delayed components, with the delayed state phi(-tau).
+    for r in range(nd):
+        c = dcols[r]
+        acc = B[c] * force
+        for q in range(n):
+            acc += A0[c, q] * y0[q]
+        for q in range(nd):
+            acc += A1c[c, q] * hist_stage[0, 0, q]
+        grid_y[0, r] = y0[c]
+        grid_f[0, r] = acc
+    k_out = 0
+    total = n_steps + (1 if h_last > 0.0 else 0)
+    u0 = force
+    for step in range(total):
+        last = step == n_steps
+        hs = h_last if last else h
+        t0 = step * h
+        t1 = t0 + hs if last else (step + 1) * h
+        u1 = force * math.cos(omega * t1)
+        v[i_u] = u0
+        v[i_u + 1] = force * math.cos(omega * (t0 + 0.5 * hs))
+        v[i_u + 2] = u1
+        if m > 0 and not last:
+            slot = step % m
+            for r in range(nd):
+                for i in range(4):
+                    v[i_d + i * nd + r] = stage_ring[slot, i, r]
+                stage_ring[slot, 0, r] = v[dcols[r]]
+            nxt = (step + 1) % m  # holds step + 1 - m (for m = 1: this step, just stored)
+            for r in range(nd):
+                v[i_d + 4 * nd + r] = stage_ring[nxt, 0, r]
+            _apply(MT, v, w)
+            for r in range(nd):
+                stage_ring[slot, 1, r] = w[o_s + r]
+                stage_ring[slot, 2, r] = w[o_s + nd + r]
+                stage_ring[slot, 3, r] = w[o_s + 2 * nd + r]
+        elif m > 0:
+            for i, theta in enumerate((0.0, 0.5 * hs / h, 0.5 * hs / h, hs / h)):
+                _past_dense(step - m, theta, h, m, grid_y, grid_f, hist_y, hist_f, di)
+                for r in range(nd):
+                    v[i_d + i * nd + r] = di[r]
+            for r in range(nd):
+                v[i_d + 4 * nd + r] = v[i_d + 3 * nd + r]
+            _apply(MT_last, v, w)
+        elif last:
+            _apply(MT_last, v, w)
+        else:
+            _apply(MT, v, w)
+        # Quadrature of z^2 alongside, with the RK4 weights.
+        for k in range(nz):
+            z1 = w[o_z + k]
+            z2 = w[o_z + nz + k]
+            z3 = w[o_z + 2 * nz + k]
+            z4 = w[o_z + 3 * nz + k]
+            sq[k] += hs / 6.0 * (z1 * z1 + 2.0 * (z2 * z2 + z3 * z3) + z4 * z4)
+        for r in range(n):
+            if not (abs(w[r]) <= bound):
+                return k_out, t1, True
+        if not last:
+            g = (step + 1) % (m + 2)
+            for r in range(nd):
+                grid_y[g, r] = w[dcols[r]]
+                grid_f[g, r] = w[o_f + r]
+        # Samples in [t0, t1] (all remaining ones on the final step), from f_n and f_{n+1} by the right-hand side.
+        if k_out < n_out and (out_t[k_out] <= t1 or step == total - 1):
+            for r in range(n):
+                a = B[r] * u0
+                b = B[r] * u1
+                for q in range(n):
+                    a += A0[r, q] * v[q]
+                    b += A0[r, q] * w[q]
+                for q in range(nd):
+                    a += A1c[r, q] * v[i_d + q]
+                    b += A1c[r, q] * v[i_d + 4 * nd + q]
+                fa[r] = a
+                fb[r] = b
+        while k_out < n_out and (out_t[k_out] <= t1 or step == total - 1):
+            t = out_t[k_out]
+            theta = min(max((t - t0) / hs, 0.0), 1.0)
+            a, b, c, d = _hermite_coeffs(hs, theta)
+            for r in range(n):
+                yi[r] = a * v[r] + b * fa[r] + c * w[r] + d * fb[r]
+            if m > 0:
+                _past_dense(step - m, theta * hs / h, h, m, grid_y, grid_f, hist_y, hist_f, di)
+            u = force * math.cos(omega * t)
+            for k in range(nz):
+                acc = gb[k] * u
+                for q in range(n):
+                    acc += Gy[k, q] * yi[q]
+                for q in range(nd):
+                    acc += Gd[k, q] * di[q]
+                out_z[k_out, k] = acc
+            for r in range(n):
+                out_y[k_out, r] = yi[r]
+            k_out += 1
+        for r in range(n):
+            v[r] = w[r]
+        u0 = u1
+    return k_out, n_steps * h + h_last, False
+
+
+def step_matrix(A0: np.ndarray, A1c: np.ndarray, B: np.ndarray, Cy: np.ndarray, Cd: np.ndarray, dcols: np.ndarray,
+                h: float) -> np.ndarray:
+    """The RK4 step of length h as a matrix ``M``: ``w = M v``.
+
+    ``v = [y_n, D1, D2, D3, D4, D1', u_0, u_mid, u_end]``: the state at ``t_n``, the delayed
+    components ``dcols`` used by stages 1-4, those used by ``f_{n+1}``, and the excitation
+    at ``t_n``, ``t_n + h/2``, ``t_n + h``.  ``w = [y_{n+1}, f_{n+1}[dcols], Y2[dcols],
+    Y3[dcols], Y4[dcols], z_1, z_2, z_3, z_4]``: the new state, its slope on the delayed
+    components, the stage values kept for the delayed term, and the outputs
+    ``z_i = Cy Y_i + Cd K_i`` at the four stages.  Built by running the stage formulas on the
+    identity (the step is linear in ``v``).
+    """
+    n, nd = A0.shape[0], dcols.shape[0]
+    q = n + 5 * nd + 3
+    eye = np.eye(q)
+    Ey = eye[:n]
+    ED = [eye[n + k * nd:n + (k + 1) * nd] for k in range(5)]
+    U0, Um, Ue = (np.outer(B, eye[q - 3 + k]) for k in range(3))
+    K1 = A0 @ Ey + A1c @ ED[0] + U0
+    Y2 = Ey + 0.5 * h * K1
+    K2 = A0 @ Y2 + A1c @ ED[1] + Um
+    Y3 = Ey + 0.5 * h * K2
+    K3 = A0 @ Y3 + A1c @ ED[2] + Um
+    Y4 = Ey + h * K3
+    K4 = A0 @ Y4 + A1c @ ED[3] + Ue
+    y1 = Ey + h / 6.0 * (K1 + 2.0 * K2 + 2.0 * K3 + K4)
+    f1 = A0 @ y1 + A1c @ ED[4] + Ue
+    z = [Cy @ Y + Cd @ K for Y, K in ((Ey, K1), (Y2, K2), (Y3, K3), (Y4, K4))]
+    return np.vstack([y1, f1[dcols], Y2[dcols], Y3[dcols], Y4[dcols], *z])
+
+
+@dataclass(frozen=True)
+class DdeSolution:
+    """Result of ``integrate``: samples, continuous mean squares, and where it ended.
+
+    ``t`` (s) the sample times actually reached; ``z[k, j]`` output ``j`` at ``t[k]``;
+    ``y[k]`` the state; ``mean_square[j] = (1/T) int_0^T z_j^2 dt`` over ``[0, T]``, ``T`` =
+    ``t_reached``; ``stopped`` is true if the state left the bound (then ``t_reached`` is
+    when); ``step`` = h and ``steps_per_delay`` = m (0 for ``tau = 0`` or when ``A1 = 0``).
+    """
+
+    t: np.ndarray
+    z: np.ndarray
+    y: np.ndarray
+    mean_square: np.ndarray
+    t_reached: float
+    stopped: bool
+    step: float
+    steps_per_delay: int
+
+    @property
+    def rms(self) -> np.ndarray:
+        """Continuous RMS of each output over ``[0, t_reached]``."""
+        return np.sqrt(self.mean_square)
+
+
+History = np.ndarray | Callable[[float], np.ndarray] | None
+
+
+def default_step(A0: np.ndarray, A1: np.ndarray, omega: float, factor: float = STEP_FACTOR) -> float:
+    """Largest step (s) for about 1e-8 relative accuracy: ``factor / lambda_ref``.
+
+    ``lambda_ref`` (1/s) is the largest of the excitation frequency and the spectral radii of
+    ``A0``, ``A0 + A1`` and ``A0 - A1`` (the system's fastest rates with the delayed term in
+    and out of phase).  RK4's relative error scales as ``(h lambda)^4``.
+    """
+    radii = [abs(omega)] + [float(np.max(np.abs(np.linalg.eigvals(M)))) for M in (A0, A0 + A1, A0 - A1)]
+    return factor / max(max(radii), 1e-12)
+
+
+def step_grid(tau: float, t_end: float, max_step: float) -> tuple[float, int, int, float]:
+    """``(h, m, n_steps, h_last)``: ``h = tau / m <= max_step`` (``tau > 0``), full steps and a remainder.
+
+    With ``tau = 0``: ``m = 0`` and ``h = t_end / n_steps``.  A remainder below ``1e-9 h`` is dropped.
+    """
+    if tau > 0.0:
+        m = max(1, math.ceil(tau / max_step - 1e-12))
+        h = tau / m
+        ratio = t_end / h
+        n_steps = round(ratio)
+        if abs(ratio - n_steps) <= 1e-9 * max(1.0, ratio):
+            return h, m, int(n_steps), 0.0
+        n_steps = math.floor(ratio)
+        return h, m, int(n_steps), t_end - n_steps * h
+    n_steps = max(1, math.ceil(t_end / max_step - 1e-12))
+    return t_end / n_steps, 0, n_steps, 0.0
+
+
+def _history_arrays(history: History, history_derivative: Callable[[float], np.ndarray] | None, n: int, h: float,
+                    m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The initial history on the step grid of ``[-tau, 0]``: (y0, stage values, grid values, slopes), full states."""
+    rows = max(m, 1)
+    if history is None or not callable(history):
+        value = np.zeros(n) if history is None else np.asarray(history, dtype=np.float64).reshape(-1)
+        if value.shape != (n,):
+            raise InputError(f"the constant history must have {n} entries, got {value.shape[0]}")
+        stage = np.broadcast_to(value, (rows, 4, n)).copy()
+        grid = np.broadcast_to(value, (m + 1, n)).copy()
+        return value.copy(), stage, grid, np.zeros((m + 1, n))
+    if history_derivative is None:
+        raise InputError("a history function needs history_derivative (its time derivative) for the dense output")
+
+    def phi(fun: Callable[[float], np.ndarray], t: float) -> np.ndarray:
+        value = np.asarray(fun(t), dtype=np.float64).reshape(-1)
+        if value.shape != (n,):
+            raise InputError(f"the history function must return {n} entries, got {value.shape[0]}")
+        return value
+
+    stage = np.zeros((rows, 4, n))
+    grid = np.zeros((m + 1, n))
+    slope = np.zeros((m + 1, n))
+    for j in range(-m, 0):
+        for i, c in enumerate(RK4_C):
+            stage[j + m, i] = phi(history, (j + c) * h)
+    for j in range(-m, 1):
+        grid[j + m] = phi(history, j * h)
+        slope[j + m] = phi(history_derivative, j * h)
+    return phi(history, 0.0), stage, grid, slope
+
+
+def integrate(A0: np.ndarray, A1: np.ndarray, B: np.ndarray, tau: float, t_end: float, force: float, omega: float,
+              Cy: np.ndarray, Cd: np.ndarray, out_t: np.ndarray | None = None, max_step: float | None = None,
+              history: History = None, history_derivative: Callable[[float], np.ndarray] | None = None,
+              bound: float = math.inf) -> DdeSolution:
+    """Solve ``y' = A0 y + A1 y(t - tau) + B force cos(omega t)`` on ``[0, t_end]`` (s, rad/s).
+
+    ``Cy``, ``Cd`` (n_out x N) define outputs ``z = Cy y + Cd y'``; ``out_t`` the sample
+    times (default: none).  ``history``: ``None`` (zero), a constant state, or a function
+    ``phi(t)`` of ``t <= 0`` with ``history_derivative`` ``phi'(t)``; the initial state is
+    ``phi(0)``.  ``max_step`` defaults to ``default_step``.  The run stops early when a
+    state component exceeds ``bound`` in size or stops being finite.
+    """
+    A0 = np.ascontiguousarray(A0, dtype=np.float64)
+    A1 = np.ascontiguousarray(A1, dtype=np.float64)
+    B = np.ascontiguousarray(B, dtype=np.float64).reshape(-1)
+    Cy = np.ascontiguousarray(np.atleast_2d(Cy), dtype=np.float64)
+    Cd = np.ascontiguousarray(np.atleast_2d(Cd), dtype=np.float64)
+    n = A0.shape[0]
+    if A0.shape != (n, n) or A1.shape != (n, n) or B.shape != (n,) or Cy.shape[1] != n or Cd.shape != Cy.shape:
+        raise ValueError("inconsistent shapes of A0, A1, B, Cy, Cd")
+    if not (tau >= 0.0 and math.isfinite(tau)):
+        raise InputError(f"the delay must be finite and >= 0, got {tau!r}")
+    if not (t_end > 0.0 and math.isfinite(t_end)):
+        raise InputError(f"t_end must be finite and > 0, got {t_end!r}")
+    if max_step is None:
+        max_step = default_step(A0, A1, omega)
+    if not max_step > 0.0:
+        raise InputError(f"max_step must be > 0, got {max_step!r}")
+    out_t = np.zeros(0) if out_t is None else np.ascontiguousarray(out_t, dtype=np.float64).reshape(-1)
+    if out_t.size and (np.any(np.diff(out_t) < 0) or out_t[0] < 0 or out_t[-1] > t_end * (1 + 1e-12)):
+        raise InputError("sample times must be sorted and inside [0, t_end]")
+    if not np.any(A1):  # no delayed term (e.g. g = 0): the delay plays no part, so no step limit from it
+        tau = 0.0
+    h, m, n_steps, h_last = step_grid(tau, t_end, max_step)
+    y0, hist_stage, hist_y, hist_f = _history_arrays(history, history_derivative, n, h, m)
+    if m == 0:
+        A0, A1 = A0 + A1, np.zeros_like(A1)
+    dcols = np.flatnonzero(np.any(A1 != 0.0, axis=0)).astype(np.int64)
+    A1c = np.ascontiguousarray(A1[:, dcols])
+    MT = np.ascontiguousarray(step_matrix(A0, A1c, B, Cy, Cd, dcols, h).T)
+    MT_last = np.ascontiguousarray(step_matrix(A0, A1c, B, Cy, Cd, dcols, h_last).T) if h_last > 0 else MT
+    out_z = np.zeros((out_t.size, Cy.shape[0]))
+    out_y = np.zeros((out_t.size, n))
+    sq = np.zeros(Cy.shape[0])
+    bound = float(bound) if math.isfinite(bound) else np.finfo(np.float64).max
+    count, t_reached, stopped = rk4_dde(
+        MT, MT_last, A0, A1c, B, Cy + Cd @ A0, np.ascontiguousarray(Cd @ A1c), Cd @ B, dcols, float(force),
+        float(omega), h, m, n_steps, h_last, y0, np.ascontiguousarray(hist_stage[:, :, dcols]),
+        np.ascontiguousarray(hist_y[:, dcols]), np.ascontiguousarray(hist_f[:, dcols]), out_t, bound, out_z, out_y, sq)
+    mean_square = sq / t_reached if t_reached > 0 else np.full_like(sq, np.nan)
+    return DdeSolution(out_t[:count].copy(), out_z[:count], out_y[:count], mean_square, float(t_reached),
+                       bool(stopped), h, m)
