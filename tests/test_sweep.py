@@ -439,7 +439,8 @@ def test_cli_json_with_the_nominal_optimum(tmp_path):
 
 def test_cli_defaults_are_the_api_defaults():
     from halfcar_sym.cli import sweep as cmd
+    from halfcar_sym.sweep import config
     from halfcar_sym.sweep import run as api
 
-    assert (cmd.ANALYSES, cmd.DEFAULT_CHUNK, cmd.DEFAULT_DELAY_MAX) == (
-        api.ANALYSES, api.DEFAULT_CHUNK, api.DEFAULT_DELAY_MAX)
+    assert (cmd.ANALYSES, cmd.CHUNK_RANGE, cmd.DEFAULT_DELAY_MAX) == (
+        api.ANALYSES, config.CHUNK_RANGE, api.DEFAULT_DELAY_MAX)

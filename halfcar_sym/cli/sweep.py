@@ -26,7 +26,7 @@ from halfcar_sym.cli.common import (
 DEFAULT_CONNECT_TIMEOUT = 3.0  # s
 # The API's values (halfcar_sym.sweep.run), repeated so that ``halfcar --help`` need not import scipy.stats.
 ANALYSES = ("stability", "optimise")
-DEFAULT_CHUNK = 1000
+CHUNK_RANGE = (1000, 10_000)
 DEFAULT_DELAY_MAX = 0.2  # s
 
 
@@ -128,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     bar = Progress(config.n_chunks, "sweep", enabled=sys.stderr.isatty())
     try:
         with connect(args.workers, args.scheduler, args.connect_timeout) as client:
-            result = run_sweep(config, args.out, client, progress=lambda done, total: bar.update(done))
+            result = run_sweep(config, args.out, client, progress=lambda done, total: bar.update(done),
+                               shared_folder=args.scheduler is None)  # a LocalCluster shares this machine's disk
     except (SchedulerUnreachable, WorkerSetupError) as exc:
         raise CliError(str(exc)) from None
     finally:
@@ -171,8 +172,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     where.add_argument("--scheduler", metavar="ADDRESS", help="use an existing cluster, e.g. tcp://host:8786")
     group.add_argument("--connect-timeout", type=positive_number, default=DEFAULT_CONNECT_TIMEOUT, metavar="S",
                        help="seconds to wait for --scheduler (default %(default)s)")
-    group.add_argument("--chunk", type=positive_int, default=DEFAULT_CHUNK, metavar="M",
-                       help="samples per task and per file (default %(default)s)")
+    group.add_argument("--chunk", type=positive_int, metavar="M",
+                       help="samples per task and per file (default: N/20 rounded up to a multiple of 1000, "
+                       f"within {CHUNK_RANGE[0]}..{CHUNK_RANGE[1]})")
     group = parser.add_argument_group("output")
     group.add_argument("--out", metavar="DIR", help="folder for chunk files, summary and histograms (resumable)")
     group.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="chunk files (default parquet)")

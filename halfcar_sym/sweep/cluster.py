@@ -54,9 +54,11 @@ class WarmKernels(WorkerPlugin):
         import numba
 
         numba.set_num_threads(1)
-        from halfcar_sym.sweep.run import warm_up
+        from halfcar_sym.sweep.chunk import warm_up
 
         warm_up(self.model, self.analysis, self.gain, self.delay, self.delay_max)
+        with contextlib.suppress(ImportError):  # the Parquet writer, imported once here rather than in a task
+            import pyarrow.parquet  # noqa: F401
 
 
 def dask_setup(worker: Any = None) -> None:
@@ -126,6 +128,12 @@ def warm_workers(client: Client, plugin: WarmKernels) -> None:
         ) from None
 
 
+def unwarm_workers(client: Client) -> None:
+    """Remove the warm-up plugin again (a cluster that was there before is left as it was found)."""
+    with contextlib.suppress(Exception):
+        client.unregister_worker_plugin(WarmKernels.name)
+
+
 def total_threads(client: Client) -> int:
     """Worker threads in the cluster now (at least 1)."""
     return max(1, sum(client.nthreads().values()))
@@ -181,5 +189,6 @@ __all__ = [
     "connect",
     "map_chunks",
     "total_threads",
+    "unwarm_workers",
     "warm_workers",
 ]

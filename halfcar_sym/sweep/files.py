@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from halfcar_sym.core.errors import InputError
-from halfcar_sym.core.io import write_bytes, write_text
+from halfcar_sym.core.errors import InputError, OutputError
+from halfcar_sym.core.io import write_bytes
 
 #: Output formats and their file extensions.
 FORMATS = {"parquet": "parquet", "csv": "csv"}
@@ -37,16 +37,33 @@ def chunk_name(index: int, fmt: str) -> str:
     return f"chunk-{index:06d}.{FORMATS[fmt]}"
 
 
-def _intervals_list(column: np.ndarray) -> list[list[list[float]]]:
-    return [[[float(a), float(b)] for a, b in np.asarray(cell, dtype=np.float64).reshape(-1, 2)] for cell in column]
-
-
 def intervals_column(rows: Sequence[Sequence[tuple[float, float]]]) -> np.ndarray:
     """An object array whose cells are ``(k, 2)`` float arrays of ``[lo, hi]`` pairs."""
     out = np.empty(len(rows), dtype=object)
     for i, cell in enumerate(rows):
         out[i] = np.asarray(cell, dtype=np.float64).reshape(-1, 2)
     return out
+
+
+def split_intervals(values: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """The intervals column whose cell ``i`` is ``values[offsets[i]:offsets[i + 1]]`` (``values``: ``(m, 2)``)."""
+    values = np.asarray(values, dtype=np.float64).reshape(-1, 2)
+    offsets = np.asarray(offsets, dtype=np.int64)
+    out = np.empty(offsets.size - 1, dtype=object)
+    for i in range(out.size):
+        out[i] = values[offsets[i] : offsets[i + 1]]
+    return out
+
+
+def flat_intervals(column: Sequence) -> tuple[np.ndarray, np.ndarray]:
+    """``(values, offsets)`` of an intervals column: every pair as one ``(m, 2)`` array, cell ``i`` at
+    ``values[offsets[i]:offsets[i + 1]]`` (the inverse of ``split_intervals``)."""
+    cells = [c if isinstance(c, np.ndarray) and c.ndim == 2 and c.dtype == np.float64
+             else np.asarray(c, dtype=np.float64).reshape(-1, 2) for c in column]
+    offsets = np.zeros(len(cells) + 1, dtype=np.int64)
+    np.cumsum([c.shape[0] for c in cells], out=offsets[1:])
+    values = np.concatenate(cells) if cells else np.empty((0, 2))
+    return values.reshape(-1, 2), offsets
 
 
 def _check(schema: Schema, table: Mapping[str, np.ndarray]) -> int:
@@ -70,7 +87,9 @@ def encode_parquet(schema: Schema, table: Mapping[str, np.ndarray]) -> bytes:
         column = table[name]
         if kind == "intervals":
             typ = pa.list_(pa.list_(pa.float64(), 2))
-            arrays.append(pa.array(_intervals_list(column), type=typ))
+            values, offsets = flat_intervals(column)
+            pairs = pa.FixedSizeListArray.from_arrays(pa.array(values.reshape(-1), type=pa.float64()), 2)
+            arrays.append(pa.ListArray.from_arrays(pa.array(offsets, type=pa.int32()), pairs))
         else:
             typ = {"int": pa.int64(), "float": pa.float64(), "bool": pa.bool_()}[kind]
             arrays.append(pa.array(np.asarray(column), type=typ))
@@ -102,13 +121,30 @@ def encode_csv(schema: Schema, table: Mapping[str, np.ndarray]) -> str:
     return buffer.getvalue()
 
 
+def encode_chunk(schema: Schema, table: Mapping[str, np.ndarray], fmt: str) -> bytes:
+    """The bytes of one chunk file in ``fmt`` (``parquet`` or ``csv``, UTF-8)."""
+    if fmt == "parquet":
+        return encode_parquet(schema, table)
+    if fmt == "csv":
+        return encode_csv(schema, table).encode("utf-8")
+    raise InputError(f"unknown format {fmt!r}")
+
+
 def write_chunk(path: str | Path, schema: Schema, table: Mapping[str, np.ndarray], fmt: str) -> Path:
     """Write one chunk table atomically as ``fmt`` (``parquet`` or ``csv``)."""
-    if fmt == "parquet":
-        return write_bytes(path, encode_parquet(schema, table))
-    if fmt == "csv":
-        return write_text(path, encode_csv(schema, table))
-    raise InputError(f"unknown format {fmt!r}")
+    return write_bytes(path, encode_chunk(schema, table, fmt))
+
+
+def write_into(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` atomically to ``path`` in a folder that must already exist.
+
+    What a worker uses: a folder removed meanwhile (a sweep stopped early, its
+    temporary folder gone) is not created again but refused with ``OutputError``.
+    """
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise OutputError(f"{path.parent} is not a folder (any more)")
+    return write_bytes(path, data)
 
 
 def _empty(kind: str, n: int) -> np.ndarray:
@@ -133,7 +169,10 @@ def read_chunk(path: str | Path, schema: Schema, columns: Iterable[str] | None =
         for name in wanted:
             column = data.column(name)
             if kinds[name] == "intervals":
-                out[name] = intervals_column(column.to_pylist())
+                lists = column.combine_chunks()
+                offsets = np.asarray(lists.offsets, dtype=np.int64)
+                values = lists.flatten().flatten().to_numpy(zero_copy_only=False)
+                out[name] = split_intervals(values, offsets - offsets[0])
             else:
                 out[name] = column.to_numpy().astype(_empty(kinds[name], 0).dtype)
         return out
@@ -171,10 +210,14 @@ __all__ = [
     "Schema",
     "Table",
     "chunk_name",
+    "encode_chunk",
     "encode_csv",
     "encode_parquet",
+    "flat_intervals",
     "intervals_column",
     "read_chunk",
     "read_chunks",
+    "split_intervals",
     "write_chunk",
+    "write_into",
 ]

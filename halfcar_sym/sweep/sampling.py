@@ -164,8 +164,29 @@ def unit_samples(n: int, d: int, seed: int = 0, design: str = "sobol") -> np.nda
 
 def draw_samples(specs: Sequence[VarySpec], n: int, seed: int = 0, design: str = "sobol") -> np.ndarray:
     """Sampled values, shape ``(n, len(specs))``, column ``k`` for ``specs[k]``."""
-    u = unit_samples(n, len(specs), seed, design)
+    return _values(specs, unit_samples(n, len(specs), seed, design))
+
+
+def _values(specs: Sequence[VarySpec], u: np.ndarray) -> np.ndarray:
     return np.column_stack([spec.transform(u[:, k]) for k, spec in enumerate(specs)])
+
+
+def draw_range(specs: Sequence[VarySpec], n: int, start: int, stop: int, seed: int = 0) -> np.ndarray:
+    """Rows ``start .. stop - 1`` of ``draw_samples(specs, n, seed, "sobol")``, bit for bit, without the others.
+
+    The Sobol engine is fast-forwarded to ``start`` (its points are a fixed
+    sequence, whatever ``n``), so a worker can draw its own chunk.  A Latin
+    hypercube depends on ``n`` as a whole and has no such shortcut.
+    """
+    if not 0 <= start < stop <= n:
+        raise ParameterError(f"need 0 <= start < stop <= n, got {start}, {stop}, {n}")
+    engine = qmc.Sobol(len(specs), scramble=True, **_engine_kwargs(qmc.Sobol, seed))
+    if start:  # scipy's fast_forward(0) of a fresh engine fails
+        engine.fast_forward(start)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        u = np.asarray(engine.random(stop - start), dtype=np.float64)
+    return _values(specs, u)
 
 
 def parameter_rows(p: np.ndarray, indices: Sequence[int], values: np.ndarray) -> np.ndarray:
@@ -195,6 +216,7 @@ __all__ = [
     "TRUNCATE_SD",
     "VarySpec",
     "check_rows",
+    "draw_range",
     "draw_samples",
     "parameter_rows",
     "parse_spec",

@@ -4,10 +4,13 @@ Per sample (coefficients ``P``, ``Q`` from the model's ``char_coeffs``) one
 compiled loop computes the exact count at ``(g, tau)`` and the crossing events
 of ``g`` up to ``delay_max`` (``count_and_events``), the delay-independent gain bound
 and the spectral abscissa verified by exact counts
-(``abscissa.verified_abscissa``).  The results are those of
-``sweep.stability_row`` (the same kernels for counts, bounds and intervals; the
-abscissa the same root to rounding); a sample whose abscissa cannot be
-verified this way is computed by ``stability_row`` itself (collocation).
+(``abscissa.verified_abscissa``); a second one turns the events into stable
+delay intervals (``chart``'s own interval kernel) and picks the one that holds
+``tau``.  The results are those of ``sweep.chunk.stability_row`` (the same
+kernels for counts, bounds and intervals; the abscissa the same root to
+rounding); a sample whose abscissa cannot be verified this way is computed by
+``stability_row`` itself (collocation).  The chunk's results come back as
+columns (a ``files.Table``), never as one Python object per sample.
 """
 
 from __future__ import annotations
@@ -20,8 +23,9 @@ from numba import njit
 
 from halfcar_sym.core.loader import Model
 from halfcar_sym.stability.abscissa import verified_abscissa
-from halfcar_sym.stability.chart import intervals_from_events
+from halfcar_sym.stability.chart import _intervals  # the kernel behind chart.intervals_from_events
 from halfcar_sym.stability.crossing import count_and_events, delay_independent_bound
+from halfcar_sym.sweep.files import Table, flat_intervals, split_intervals
 
 
 @njit(cache=True)
@@ -49,55 +53,92 @@ def _chunk(Ps, Qs, g, tau, delay_max, ok, abscissa, frequency, count, bound, n0,
     return ev_t, ev_c
 
 
-def holding_interval(intervals: list[tuple[float, float]], tau: float, delay_max: float) -> tuple[float, float]:
-    """The stable delay interval (s) that holds ``tau``, ``(nan, nan)`` if none.
-
-    Interval ends are open at crossing delays (a root on the axis) and closed at 0 and ``delay_max``.
-    """
-    for a, b in intervals:
+@njit(cache=True)
+def _holding(intervals, tau, delay_max):
+    """``(lo, hi)`` of the row of ``intervals`` (``(k, 2)``, s) that holds ``tau``; ``(nan, nan)`` if none."""
+    for j in range(intervals.shape[0]):
+        a, b = intervals[j, 0], intervals[j, 1]
         if (a < tau or a == tau == 0.0) and (tau < b or tau == b == delay_max):
             return a, b
     return math.nan, math.nan
 
 
+def holding_interval(intervals: list[tuple[float, float]], tau: float, delay_max: float) -> tuple[float, float]:
+    """The stable delay interval (s) that holds ``tau``, ``(nan, nan)`` if none.
+
+    Interval ends are open at crossing delays (a root on the axis) and closed at 0 and ``delay_max``.
+    """
+    lo, hi = _holding(np.asarray(intervals, dtype=np.float64).reshape(-1, 2), float(tau), float(delay_max))
+    return float(lo), float(hi)
+
+
+@njit(cache=True)
+def _chunk_intervals(n0, starts, ev_t, ev_c, tau, delay_max, lo, hi):
+    """Stable delay intervals of every sample in ``[0, delay_max]`` from its events, as ``(values, offsets)``.
+
+    Fills ``lo``, ``hi`` with the interval that holds ``tau`` (``nan`` if none).
+    """
+    n = n0.shape[0]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    values = np.empty((ev_t.shape[0] + n, 2))  # at most one interval per event, plus one
+    for i in range(n):
+        rows = _intervals(n0[i], ev_t[starts[i] : starts[i + 1]], ev_c[starts[i] : starts[i + 1]], 0.0, delay_max)
+        k = rows.shape[0]
+        values[offsets[i] : offsets[i] + k] = rows
+        offsets[i + 1] = offsets[i] + k
+        lo[i], hi[i] = _holding(rows, tau, delay_max)
+    return values[: offsets[n]], offsets
+
+
+#: The columns of a ``stability`` chunk: name -> dtype (the intervals column is an object array).
+_DTYPES = {"spectral_abscissa": np.float64, "rightmost_frequency": np.float64, "stable": np.bool_,
+           "unstable_roots": np.int64, "gain_bound": np.float64, "delay_interval_lo": np.float64,
+           "delay_interval_hi": np.float64}
+
+
+def _from_rows(out: list[dict]) -> Table:
+    """The columns of per-sample result dicts (the order of ``_DTYPES``, then the intervals)."""
+    table: Table = {name: np.array([o[name] for o in out], dtype=dtype) for name, dtype in _DTYPES.items()}
+    table["stable_delay_intervals"] = split_intervals(*flat_intervals([o["stable_delay_intervals"] for o in out]))
+    return table
+
+
 def stability_rows(
     model: Model, rows: np.ndarray, g: float, tau: float, delay_max: float, fallback: Callable[[np.ndarray], dict]
-) -> list[dict]:
-    """The ``stability`` results of every parameter row; ``fallback(p)`` gives a row the fast pass cannot verify."""
+) -> Table:
+    """The ``stability`` columns of every parameter row; ``fallback(p)`` gives a row the fast pass cannot verify."""
     n = rows.shape[0]
-    coeffs = [model.kernels.char_coeffs(np.ascontiguousarray(r)) for r in rows]
     if n == 0:
-        return []
+        return _from_rows([])
+    coeffs = [model.kernels.char_coeffs(np.ascontiguousarray(r)) for r in rows]
     Ps = np.array([c[0] for c in coeffs])
     Qs = np.array([c[1] for c in coeffs])
     ok = np.zeros(n, dtype=np.bool_)
     abscissa, frequency, bound = np.empty(n), np.empty(n), np.empty(n)
     count, n0 = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
     starts = np.zeros(n + 1, dtype=np.int64)
+    lo, hi = np.empty(n), np.empty(n)
     try:
         ev_t, ev_c = _chunk(
             Ps, Qs, float(g), float(tau), float(delay_max), ok, abscissa, frequency, count, bound, n0, starts,
             np.empty(4 * n + 16), np.empty(4 * n + 16, dtype=np.int64),
         )
+        values, offsets = _chunk_intervals(n0, starts, ev_t, ev_c, float(tau), float(delay_max), lo, hi)
     except ArithmeticError:  # a sample the compiled pass cannot take (e.g. a division by zero): all go one by one
-        return [fallback(np.ascontiguousarray(r)) for r in rows]
-    out = []
-    for i in range(n):
-        if not ok[i]:
-            out.append(fallback(np.ascontiguousarray(rows[i])))
-            continue
-        a, b = starts[i], starts[i + 1]
-        intervals = [(float(x), float(y)) for x, y in intervals_from_events(n0[i], ev_t[a:b], ev_c[a:b], 0.0,
-                                                                             float(delay_max))]
-        lo, hi = holding_interval(intervals, tau, delay_max)
-        out.append({
-            "spectral_abscissa": float(abscissa[i]),
-            "rightmost_frequency": float(frequency[i]),
-            "stable": bool(count[i] == 0),
-            "unstable_roots": int(count[i]),
-            "gain_bound": float(bound[i]),
-            "delay_interval_lo": lo,
-            "delay_interval_hi": hi,
-            "stable_delay_intervals": intervals,
-        })
-    return out
+        return _from_rows([fallback(np.ascontiguousarray(r)) for r in rows])
+    table: Table = {
+        "spectral_abscissa": abscissa,
+        "rightmost_frequency": frequency,
+        "stable": count == 0,
+        "unstable_roots": count,
+        "gain_bound": bound,
+        "delay_interval_lo": lo,
+        "delay_interval_hi": hi,
+        "stable_delay_intervals": split_intervals(values, offsets),
+    }
+    for i in np.flatnonzero(~ok):  # the few samples the fast pass cannot verify
+        row = fallback(np.ascontiguousarray(rows[i]))
+        for name in _DTYPES:
+            table[name][i] = row[name]
+        table["stable_delay_intervals"][i] = np.asarray(row["stable_delay_intervals"], dtype=np.float64).reshape(-1, 2)
+    return table

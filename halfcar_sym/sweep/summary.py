@@ -68,6 +68,35 @@ def summarise(table: Mapping[str, np.ndarray], varied: Sequence[str], sensitivit
     }
 
 
+class ColumnStore:
+    """Columns of every sample of a sweep, filled chunk by chunk in any order (preallocated: 8 bytes per float).
+
+    What the driver keeps for the summary (``SweepConfig.summary_columns``): the
+    median, the ranks for Spearman's rho and the histograms need every value.
+    """
+
+    def __init__(self, samples: int, kinds: Mapping[str, str]) -> None:
+        dtypes = {"float": np.float64, "int": np.int64, "bool": np.bool_}
+        self.samples = samples
+        self.columns = {name: np.empty(samples, dtype=dtypes[kind]) for name, kind in kinds.items()}
+        self.filled = 0
+
+    def add(self, start: int, table: Mapping[str, np.ndarray]) -> None:
+        """Store the rows ``start ..`` of every column from ``table`` (a chunk's columns)."""
+        n = -1
+        for name, column in self.columns.items():
+            values = np.asarray(table[name])
+            n = values.shape[0]
+            column[start : start + n] = values
+        self.filled += n
+
+    def table(self) -> dict[str, np.ndarray]:
+        """The full columns; ``ValueError`` unless every sample was stored."""
+        if self.filled != self.samples:
+            raise ValueError(f"{self.filled} of {self.samples} samples stored")
+        return self.columns
+
+
 def histogram_bins(n: int, most: int = 50) -> int:
     """Rice's rule ``ceil(2 n^(1/3))`` bins for ``n`` values, between 5 and ``most``."""
     return int(min(most, max(5, math.ceil(2.0 * max(n, 1) ** (1.0 / 3.0)))))
@@ -136,5 +165,6 @@ def write_histograms(table: Mapping[str, np.ndarray], out: Path, columns: Mappin
 
 
 __all__ = [
-    "CI_METHOD", "clopper_pearson", "histogram_bins", "histogram_figure", "spread", "summarise", "write_histograms",
+    "CI_METHOD", "ColumnStore", "clopper_pearson", "histogram_bins", "histogram_figure", "spread", "summarise",
+    "write_histograms",
 ]
