@@ -10,6 +10,7 @@ from scipy.stats import kstest
 from halfcar_sym.core.params import ParameterError
 from halfcar_sym.sweep.sampling import (
     TRUNCATE_SD,
+    draw_range,
     draw_samples,
     parameter_rows,
     parse_spec,
@@ -137,3 +138,15 @@ def test_parameter_rows_places_columns(halfcar):
 def test_unknown_design():
     with pytest.raises(ParameterError, match="unknown design"):
         unit_samples(4, 1, design="halton")
+
+
+@pytest.mark.parametrize(("n", "start", "stop"), [(1000, 0, 1000), (1000, 0, 1), (3000, 1000, 2000),
+                                                  (4097, 4000, 4097), (1_000_000, 999_000, 1_000_000)])
+def test_draw_range_is_the_slice_of_the_whole_draw(halfcar, n, start, stop):
+    """A worker draws its own chunk by index: bit for bit the rows of the whole Sobol draw (scipy's random(n))."""
+    specs = parse_vary(["ke=+-10%", "me=normal:60:2", "mc=600:700", "ce=+-20%"], halfcar, halfcar.defaults)
+    whole = draw_samples(specs, n, seed=3)[start:stop]
+    part = draw_range(specs, n, start, stop, seed=3)
+    assert part.shape == (stop - start, 4) and part.tobytes() == whole.tobytes()
+    with pytest.raises(ParameterError, match="start < stop"):
+        draw_range(specs, n, stop, stop, seed=3)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import signal
 import socket
 import subprocess
@@ -26,10 +27,11 @@ from halfcar_sym.core.errors import OutputError
 from halfcar_sym.core.params import ParameterError
 from halfcar_sym.stability import chart, roots
 from halfcar_sym.sweep import sensitivity
+from halfcar_sym.sweep.chunk import ChunkTask, chunk_values
 from halfcar_sym.sweep.cluster import connect  # dask.distributed is a test dependency: no skip
 from halfcar_sym.sweep.files import chunk_name, intervals_column, read_chunk, write_chunk
 from halfcar_sym.sweep.run import SweepConfig, read_results, run_chunk, run_sweep
-from halfcar_sym.sweep.sampling import parse_vary
+from halfcar_sym.sweep.sampling import draw_samples, parse_vary
 from halfcar_sym.sweep.summary import clopper_pearson
 from tests.cli_helpers import run_cli
 
@@ -40,9 +42,11 @@ GAIN, DELAY = -140000.0, 0.01
 VARY = ["ke=+-20%", "me=+-20%", "mc=+-10%"]
 
 
-def config(samples: int = 48, chunk: int = 6, vary=VARY, gain=GAIN, delay=DELAY, fmt="parquet", seed=0):
+def config(samples: int = 48, chunk: int = 6, vary=VARY, gain=GAIN, delay=DELAY, fmt="parquet", seed=0,
+           design="sobol"):
     specs = parse_vary(vary, MODEL, P0)
-    return SweepConfig("halfcar", tuple(P0), specs, samples, gain, delay, seed=seed, chunk=chunk, fmt=fmt)
+    return SweepConfig("halfcar", tuple(P0), specs, samples, gain, delay, seed=seed, chunk=chunk, fmt=fmt,
+                       design=design)
 
 
 @pytest.fixture(scope="module")
@@ -79,6 +83,32 @@ def test_distributed_equals_serial(client, serial_run, tmp_path):
     # The mixture is real: some samples stable, some not, and both verdicts agree on each.
     assert 0 < res.summary["stable_samples"] < cfg.samples
     assert res.summary["verdict_disagreements"] == 0
+
+
+def test_workers_write_their_own_chunk_files(client, serial_run, tmp_path):
+    """With a shared folder each worker writes its chunks; the files are still the serial run's, byte for byte."""
+    cfg = config()
+    res = run_sweep(cfg, tmp_path / "sobol", client, shared_folder=True)
+    assert chunk_bytes(tmp_path / "sobol", cfg) == chunk_bytes(serial_run.out, cfg)
+    assert res.summary["sensitivity"] == serial_run.summary["sensitivity"]
+    # A Latin hypercube depends on the sample count as a whole: the driver draws it once and each task carries
+    # its rows; the serial run's values are those of draw_samples (a test of their own in test_sampling).
+    lhs = config(design="lhs")
+    serial = run_sweep(lhs, tmp_path / "lhs-serial")
+    run_sweep(lhs, tmp_path / "lhs-dist", client, shared_folder=True)
+    assert chunk_bytes(tmp_path / "lhs-dist", lhs) == chunk_bytes(serial.out, lhs)
+    t = read_results(serial.out)
+    np.testing.assert_array_equal(np.column_stack([t[name] for name in lhs.varied]),
+                                  draw_samples(lhs.vary, lhs.samples, lhs.seed, "lhs"))
+
+
+def test_a_sobol_task_carries_no_parameter_rows():
+    """What the driver sends per chunk is the sweep's arguments and an index, whatever the chunk's size."""
+    big = config(samples=200_000, chunk=10_000)
+    task = ChunkTask(big, 3)
+    assert task.values is None
+    assert len(pickle.dumps(task)) < len(pickle.dumps(big)) + 200 < 10_000  # not one byte per sample
+    np.testing.assert_array_equal(chunk_values(big, 3), draw_samples(big.vary, big.samples, 0)[30_000:40_000])
 
 
 def test_serial_results_against_independent_checks(serial_run):
@@ -125,7 +155,8 @@ def _rerun_keys(dask_scheduler) -> dict:
     return {k: n for k, n in counts.items() if n > 1}
 
 
-def test_killed_worker_still_gives_every_sample_once(client, tmp_path):
+@pytest.mark.parametrize("shared_folder", [False, True], ids=["driver-writes", "workers-write"])
+def test_killed_worker_still_gives_every_sample_once(client, tmp_path, shared_folder):
     cfg = config(samples=1600, chunk=200)  # chunks of about 0.1 s, so both workers are busy when one dies
     serial = run_sweep(cfg, tmp_path / "serial")
     pids = client.run(os.getpid)
@@ -138,8 +169,9 @@ def test_killed_worker_still_gives_every_sample_once(client, tmp_path):
             killed.append(done)
 
     before = set(client.run_on_scheduler(_rerun_keys))
-    res = run_sweep(cfg, tmp_path / "dist", client, progress=kill_after_first, window=4)
+    res = run_sweep(cfg, tmp_path / "dist", client, progress=kill_after_first, window=4, shared_folder=shared_folder)
     assert killed and sorted(res.computed) == list(range(cfg.n_chunks))
+    assert not [p.name for p in (tmp_path / "dist").iterdir() if p.name.endswith(".tmp")]  # no half-written file
     assert set(client.run_on_scheduler(_rerun_keys)) - before  # the dead worker's work was run again
     t = read_results(tmp_path / "dist")
     np.testing.assert_array_equal(t["sample"], np.arange(cfg.samples))  # every sample, exactly once
@@ -168,6 +200,10 @@ def test_resume_skips_finished_chunks(client, serial_run, tmp_path):
     assert {p.name: p.stat().st_mtime_ns for p in first} == stamps  # not rewritten
     assert chunk_bytes(tmp_path, cfg) == chunk_bytes(serial_run.out, cfg)
     assert res.summary["skipped_chunks"] == 3 and res.summary["computed_chunks"] == cfg.n_chunks - 3
+    # The summary of the resumed run (3 chunks read back from disk, the rest from the workers) is the serial one.
+    for key in ("samples", "stable_samples", "ci95", "gain_bound", "sensitivity", "spectral_abscissa",
+                "failed_samples", "verdict_disagreements"):
+        assert res.summary[key] == serial_run.summary[key], key
     # A third run finds everything on disk and computes nothing.
     again = run_sweep(cfg, tmp_path, None)
     assert again.computed == [] and again.summary["stable_probability"] == res.summary["stable_probability"]
@@ -235,6 +271,83 @@ def test_workers_that_cannot_run_the_kernels_give_one_clear_error(client):
         warm_workers(client, WarmKernels("no-such-model", "stability", GAIN, DELAY, 0.2))
     assert WarmKernels.name not in client.run_on_scheduler(lambda dask_scheduler: list(dask_scheduler.worker_plugins))
     assert sum(client.nthreads().values()) == 2  # the workers are still there
+
+
+def _flaky(bug: BaseException):
+    """A per-sample analysis that raises ``bug`` for the sample with ke = 150000 N/m."""
+    from halfcar_sym.sweep.chunk import stability_row
+
+    def row(model, p, g, tau, delay_max):
+        if p[MODEL.param_names.index("ke")] == 150000.0:
+            raise bug
+        return stability_row(model, p, g, tau, delay_max)
+
+    return row
+
+
+def _three_rows() -> np.ndarray:
+    rows = np.repeat(P0[None, :], 3, axis=0)
+    rows[:, MODEL.param_names.index("ke")] = [130000.0, 150000.0, 170000.0]
+    return rows
+
+
+def test_a_computation_error_fails_one_sample(monkeypatch):
+    from halfcar_sym.core.errors import ConvergenceError
+    from halfcar_sym.sweep import chunk, stability
+
+    monkeypatch.setattr(stability, "_chunk", lambda *args: 1 / 0)  # every sample through the per-sample path
+    monkeypatch.setitem(chunk.ROW_FUNCTIONS, "stability", _flaky(ConvergenceError("roots did not converge")))
+    t = run_chunk("halfcar", _three_rows(), GAIN, DELAY)
+    # stable <=> ke > -g (the s = 0 boundary); the failed sample is nan and not stable, the others are computed
+    assert list(t["stable"]) == [False, False, True] and list(t["unstable_roots"]) == [1, -1, 0]
+    assert np.isnan(t["spectral_abscissa"][1]) and np.isfinite(t["spectral_abscissa"][[0, 2]]).all()
+
+
+@pytest.mark.parametrize("bug", [TypeError("unsupported operand"), IndexError("index 14 is out of bounds"),
+                                 np.linalg.LinAlgError("Last 2 dimensions of the array must be square")])
+def test_a_bug_in_one_sample_stops_the_sweep(monkeypatch, bug):
+    """Only computation errors mark a sample as failed; anything else is a bug and must not become a nan row."""
+    from halfcar_sym.sweep import chunk, stability
+
+    monkeypatch.setattr(stability, "_chunk", lambda *args: 1 / 0)
+    monkeypatch.setitem(chunk.ROW_FUNCTIONS, "stability", _flaky(bug))
+    with pytest.raises(type(bug)):
+        run_chunk("halfcar", _three_rows(), GAIN, DELAY)
+
+
+def test_lapack_failure_is_a_convergence_error_and_a_bad_matrix_is_a_bug(monkeypatch):
+    from halfcar_sym.core.errors import ConvergenceError
+
+    for bad in (np.ones((2, 3)), np.array([[np.nan, 0.0], [0.0, 1.0]])):
+        with pytest.raises(np.linalg.LinAlgError):
+            roots._eigenvalues(bad)
+
+    def no_convergence(a):
+        raise np.linalg.LinAlgError("Eigenvalues did not converge")
+
+    monkeypatch.setattr(np.linalg, "eigvals", no_convergence)
+    with pytest.raises(ConvergenceError, match="did not converge"):
+        roots._eigenvalues(np.eye(3))
+    with pytest.raises(ConvergenceError):  # the delay-free path of the roots goes through it
+        roots.rightmost_roots(MODEL, P0, GAIN, 0.0)
+
+
+def test_default_chunk_follows_the_sample_count():
+    from halfcar_sym.sweep.config import default_chunk
+
+    # samples / 20 rounded up to a multiple of 1000, within 1000 .. 10 000
+    assert [default_chunk(n) for n in (1, 4096, 20_000, 20_001, 100_000, 200_000, 10**6)] == [
+        1000, 1000, 1000, 2000, 5000, 10_000, 10_000]
+    cfg = config(samples=100_000, chunk=None)
+    assert cfg.chunk == 5000 and cfg.n_chunks == 20 and cfg.manifest()["chunk"] == 5000
+
+
+def test_a_worker_does_not_recreate_a_removed_folder(tmp_path):
+    from halfcar_sym.sweep.files import write_into
+
+    with pytest.raises(OutputError, match="is not a folder"):
+        write_into(tmp_path / "gone" / "chunk-000000.parquet", b"data")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_chunk_is_a_pure_function():

@@ -255,9 +255,23 @@ def _sorted_with_conjugates(upper: list[complex]) -> np.ndarray:
     return np.array(out, dtype=complex)
 
 
+def _eigenvalues(a: np.ndarray) -> np.ndarray:
+    """``np.linalg.eigvals(a)``; ``ConvergenceError`` if LAPACK's iteration fails on a finite square matrix.
+
+    numpy raises the same ``LinAlgError`` for a non-square or non-finite matrix,
+    which is a bug upstream, not a number that cannot be had: that one passes through.
+    """
+    try:
+        return np.linalg.eigvals(a)
+    except np.linalg.LinAlgError as exc:
+        if a.ndim == 2 and a.shape[0] == a.shape[1] and np.all(np.isfinite(a)):
+            raise ConvergenceError(f"eigenvalues of a {a.shape[0]} x {a.shape[0]} matrix: {exc}") from None
+        raise
+
+
 def _finite_spectrum(kernels, a: np.ndarray, g: float, tau: float, p: np.ndarray) -> np.ndarray:
     """The eigenvalues of ``a`` polished by Newton at ``(g, tau)``, rightmost first."""
-    eig = np.linalg.eigvals(a)
+    eig = _eigenvalues(a)
     upper = []
     for z0 in eig[eig.imag >= -1e-12 * np.maximum(1.0, np.abs(eig))]:
         z, ok = newton(kernels, complex(z0), g, tau, p)
@@ -274,7 +288,7 @@ def _limit_spectrum(kernels, a: np.ndarray, g: float, tau: float, p: np.ndarray)
 
     ``None`` if one does not converge or two end on the same root.
     """
-    eig = np.linalg.eigvals(a)
+    eig = _eigenvalues(a)
     upper: list[complex] = []
     for z0 in eig[eig.imag >= -1e-12 * np.maximum(1.0, np.abs(eig))]:
         z, ok = newton(kernels, complex(z0), g, tau, p)

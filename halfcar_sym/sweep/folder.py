@@ -65,14 +65,20 @@ def prepare_folder(folder: Path, manifest: dict, create: bool = True) -> None:
             raise OutputError(f"--out {folder} holds {foreign[0]}{more}, which this sweep did not write; "
                               "move it away or use another --out")
         if create:
-            for name in names:
-                if name not in own:
-                    (folder / name).unlink(missing_ok=True)
+            remove_leftovers(folder, manifest)
         return
     if folder.exists() and any(folder.iterdir()):
         raise OutputError(f"--out {folder} exists, is not empty and holds no {MANIFEST}; use another folder")
     if create:
         write_text(path, json.dumps(manifest, indent=2) + "\n")
+
+
+def remove_leftovers(folder: Path, manifest: dict) -> None:
+    """Remove the temporary files of atomic writes that a killed run (or a killed worker) left in ``folder``."""
+    own = own_names(manifest)
+    for path in folder.iterdir():
+        if _leftover(path.name, own):
+            path.unlink(missing_ok=True)
 
 
 @contextlib.contextmanager
@@ -85,4 +91,4 @@ def sweep_folder(out: str | Path | None) -> Iterator[Path]:
         yield Path(tmp)
 
 
-__all__ = ["MANIFEST", "SUMMARY", "own_names", "prepare_folder", "sweep_folder"]
+__all__ = ["MANIFEST", "SUMMARY", "own_names", "prepare_folder", "remove_leftovers", "sweep_folder"]

@@ -69,7 +69,7 @@ from halfcar_sym.sweep.config import (
     default_chunk,
 )
 from halfcar_sym.sweep.files import Schema, Table, chunk_name, read_chunk, read_chunks
-from halfcar_sym.sweep.folder import MANIFEST, SUMMARY, prepare_folder, sweep_folder
+from halfcar_sym.sweep.folder import MANIFEST, SUMMARY, prepare_folder, remove_leftovers, sweep_folder
 from halfcar_sym.sweep.sampling import draw_samples
 
 
@@ -232,6 +232,7 @@ def run_sweep(
         tasks = chunk_tasks(config, plan, workers_write=client is None or shared_folder)
         with sweep_results(config, tasks, client, window) as results:
             computed = collect(config, plan, results, store, progress)
+        remove_leftovers(folder, config.manifest())  # a worker killed while it wrote a chunk file
         summary, files = finish(config, store.table(), folder, keep=out is not None)
     summary.update(
         {"computed_chunks": len(computed), "skipped_chunks": len(plan.skipped), "seconds": time.perf_counter() - t0}
