@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 import pytest
-from scipy.stats import binom, spearmanr
+from scipy.stats import binom, rankdata, spearmanr
 
 from halfcar_sym import load_model
 from halfcar_sym.cli import main as cli_main
@@ -431,6 +431,8 @@ def test_spearman_against_scipy():
     assert rho[1] == pytest.approx(spearmanr(x[:, 1], y).statistic, abs=1e-12)  # with ties
     assert np.isnan(rho[2])  # a constant parameter has no correlation
     assert sensitivity.spearman(x[:, :1], np.exp(3 * x[:, 0]))[0] == pytest.approx(1.0, abs=1e-15)
+    for column in (x[:, 0], x[:, 1], x[:, 2], np.round(y, 1)):  # average ranks of ties, exactly scipy's
+        np.testing.assert_array_equal(sensitivity.ranks(column), rankdata(column))
     assert [n for n, _ in sensitivity.ranking(["a", "b", "c"], np.array([0.1, -0.9, np.nan]))] == ["b", "a", "c"]
 
 

@@ -17,9 +17,26 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.stats import rankdata
 
 METHOD = "spearman rank correlation"
+
+
+def ranks(v: np.ndarray) -> np.ndarray:
+    """Ranks ``1 .. n`` of ``v``, ties getting their average rank (``scipy.stats.rankdata``'s default, exactly).
+
+    One unstable ``argsort`` (ties share a rank, so their order does not matter):
+    about half the time of ``rankdata``'s stable sort on a million values.
+    """
+    v = np.asarray(v, dtype=np.float64)
+    order = np.argsort(v)
+    sorted_v = v[order]
+    first = np.ones(v.size, dtype=bool)
+    np.not_equal(sorted_v[1:], sorted_v[:-1], out=first[1:])
+    starts = np.flatnonzero(first)
+    counts = np.diff(np.append(starts, v.size))
+    out = np.empty(v.size)
+    out[order] = np.repeat(starts + (counts + 1) / 2.0, counts)
+    return out
 
 
 def spearman(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -33,16 +50,21 @@ def spearman(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     out = np.full(x.shape[1], np.nan)
     if y.size < 3:
         return out
-    ry = rankdata(y)
+    ry = ranks(y)
     ry -= ry.mean()
-    sy = np.sqrt(ry @ ry)
+    sy = np.sqrt(_dot(ry, ry))
     for k in range(x.shape[1]):
-        rx = rankdata(x[:, k])
+        rx = ranks(x[:, k])
         rx -= rx.mean()
-        sx = np.sqrt(rx @ rx)
+        sx = np.sqrt(_dot(rx, rx))
         if sx > 0 and sy > 0:
-            out[k] = float(np.clip((rx @ ry) / (sx * sy), -1.0, 1.0))
+            out[k] = float(np.clip(_dot(rx, ry) / (sx * sy), -1.0, 1.0))
     return out
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    # numpy's pairwise sum, not BLAS: OpenBLAS threads spin after each call, tripling the CPU time here.
+    return float(np.sum(a * b))
 
 
 def ranking(names: Sequence[str], values: np.ndarray) -> list[tuple[str, float]]:
@@ -51,4 +73,4 @@ def ranking(names: Sequence[str], values: np.ndarray) -> list[tuple[str, float]]
     return sorted(pairs, key=lambda nv: -abs(nv[1]) if np.isfinite(nv[1]) else np.inf)
 
 
-__all__ = ["METHOD", "ranking", "spearman"]
+__all__ = ["METHOD", "ranking", "ranks", "spearman"]
