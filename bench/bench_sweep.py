@@ -1,15 +1,26 @@
-"""Sweep speed: per-sample cost of the ``stability`` analysis, and the speed-up from 1 to 2 dask workers.
+"""Sweep speed: per-sample cost, the driver's share, 1 -> 2 dask workers, and a sweep of a million cars.
 
-Targets (issue): under 1 ms per sample; at least 1.7x from 1 to 2 workers on 100 000 samples.
-Wall times are measured after the workers are warm (kernels loaded); the load
-average is printed beside them because other processes on the machine share
-its cores.
+Targets (issue 15): the ``stability`` analysis under 0.06 ms per sample on one
+core; 100 000 samples at least 1.8x faster on 2 workers than on 1 (idle
+machine), with the driver's CPU under 5 % of the workers'; ``halfcar sweep``
+of 1 000 000 samples over 4 parameters on 2 workers in under 2 minutes, memory
+bounded.  The machine's 2 cores are shared, so every line carries the load
+average (1 min) seen during the measurement, and CPU times beside wall times.
+
+``python bench/bench_sweep.py`` runs everything; ``python bench/bench_sweep.py
+million 1`` runs only the million-car sweep on 1 worker (any worker counts).
 """
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
+import tempfile
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -23,11 +34,13 @@ P0 = MODEL.defaults
 GAIN, DELAY = -140000.0, 0.01
 VARY = ["ke=+-20%", "me=+-20%", "mc=+-10%", "ce=+-20%", "csf=+-20%", "csr=+-20%"]
 SAMPLES = 100_000
-CHUNK = 1000
+#: The million-car sweep of issue 15 item 4.
+MILLION = ["--vary", "ke=+-10%", "--vary", "me=+-10%", "--vary", "mc=+-10%", "--vary", "ce=+-20%",
+           "--samples", "1000000", "--gain", "-120000", "--delay", "0.02"]
 
 
-def _config(samples: int) -> SweepConfig:
-    return SweepConfig("halfcar", tuple(P0), parse_vary(VARY, MODEL, P0), samples, GAIN, DELAY, chunk=CHUNK)
+def _config(samples: int, chunk: int | None = None) -> SweepConfig:
+    return SweepConfig("halfcar", tuple(P0), parse_vary(VARY, MODEL, P0), samples, GAIN, DELAY, chunk=chunk)
 
 
 def _rows(n: int) -> np.ndarray:
@@ -35,58 +48,149 @@ def _rows(n: int) -> np.ndarray:
     return parameter_rows(P0, [s.index for s in cfg.vary], draw_samples(cfg.vary, n, seed=1))
 
 
-def per_sample_cost(n: int = 2000) -> None:
-    """ms per sample of ``run_chunk`` (one core), and of each of its parts."""
+def _load() -> float:
+    return os.getloadavg()[0]
+
+
+def per_sample_cost(n: int = 10_000) -> None:
+    """CPU per sample of ``run_chunk`` (one core, in this process), and of its parts."""
     rows = _rows(n)
     run_chunk("halfcar", rows[:4], GAIN, DELAY)
-    t0 = time.perf_counter()
-    run_chunk("halfcar", rows, GAIN, DELAY)
-    total = (time.perf_counter() - t0) / n
     parts = {
-        "rightmost_roots (spectral abscissa)": lambda p: roots.rightmost_roots(MODEL, p, GAIN, DELAY, count=2),
+        "rightmost_roots (spectral abscissa, collocation)": lambda p: roots.rightmost_roots(MODEL, p, GAIN, DELAY,
+                                                                                             count=2),
         "unstable_count (D-subdivision)": lambda p: chart.unstable_count(MODEL, p, GAIN, DELAY),
         "delay_independent_gain": lambda p: crossing.delay_independent_gain(MODEL, p),
         "stable_delay_intervals": lambda p: chart.stable_delay_intervals(MODEL, p, GAIN, 0.2),
     }
-    print(f"stability analysis, one core: {total * 1e3:.3f} ms per sample (target < 1 ms) over {n} samples")
+    for fn in parts.values():
+        fn(rows[0])
+    load = _load()
+    c0, t0 = time.process_time(), time.perf_counter()
+    run_chunk("halfcar", rows, GAIN, DELAY)
+    cpu, wall = (time.process_time() - c0) / n, (time.perf_counter() - t0) / n
+    print(f"stability analysis, one core: {cpu * 1e3:.4f} ms CPU per sample ({wall * 1e3:.4f} ms wall; "
+          f"target < 0.06 ms) over {n} samples; load {max(load, _load()):.2f}")
+    print("  the same quantities one sample at a time through the public functions (for comparison):")
     for name, fn in parts.items():
-        t0 = time.perf_counter()
+        c0 = time.process_time()
         for p in rows[:500]:
             fn(p)
-        print(f"  {name}: {(time.perf_counter() - t0) / 500 * 1e3:.3f} ms")
+        print(f"    {name}: {(time.process_time() - c0) / 500 * 1e3:.3f} ms CPU")
 
 
-def _timed_sweep(workers: int, samples: int) -> tuple[float, float, float, float]:
+@dataclass(frozen=True)
+class Timing:
+    """One measured sweep: seconds of wall time and CPU time (s), and the highest load average seen."""
+
+    samples: int
+    workers: int
+    wall: float
+    workers_cpu: float
+    driver_cpu: float
+    load: float
+
+    def line(self) -> str:
+        share = self.driver_cpu / self.workers_cpu
+        return (f"{self.samples} samples, {self.workers} worker(s): {self.wall:.2f} s wall "
+                f"({self.wall / self.samples * 1e6:.1f} us/sample); CPU workers {self.workers_cpu:.2f} s "
+                f"({self.workers_cpu / self.samples * 1e6:.1f} us/sample), driver {self.driver_cpu:.2f} s "
+                f"({self.driver_cpu / self.samples * 1e6:.2f} us/sample, {share * 100:.1f} % of the workers'; "
+                f"target < 5 %); load average up to {self.load:.2f} on {os.cpu_count()} cores")
+
+
+def timed_sweep(workers: int, samples: int) -> Timing:
+    """A warm ``samples``-sample sweep on a LocalCluster of ``workers`` (the workers write the chunk files)."""
     from halfcar_sym.sweep.cluster import connect
 
     with connect(workers=workers) as client:
-        run_sweep(_config(4 * workers * 50), None, client)  # warm the workers (and the plugin path)
+        run_sweep(_config(4 * workers * 50, chunk=50), None, client, shared_folder=True)  # warm the workers
         cpu0 = sum(client.run(time.process_time).values())
-        load0 = os.getloadavg()[0]
-        own0 = time.process_time()
-        t0 = time.perf_counter()
-        res = run_sweep(_config(samples), None, client)
-        wall = time.perf_counter() - t0
-        own = time.process_time() - own0
+        load0 = _load()
+        own0, t0 = time.process_time(), time.perf_counter()
+        res = run_sweep(_config(samples), None, client, shared_folder=True)
+        wall, own = time.perf_counter() - t0, time.process_time() - own0
         cpu = sum(client.run(time.process_time).values()) - cpu0
         assert res.summary["samples"] == samples
-    return wall, cpu, own, max(load0, os.getloadavg()[0])
+    return Timing(samples, workers, wall, cpu, own, max(load0, _load()))
 
 
 def speed_up(samples: int = SAMPLES) -> None:
-    """Wall time of a warm ``samples``-sample sweep on 1 and on 2 LocalCluster workers."""
-    results = {k: _timed_sweep(k, samples) for k in (1, 2)}
-    for k, (wall, cpu, own, load) in results.items():
-        print(f"{samples} samples, {k} worker(s): {wall:.2f} s wall ({wall / samples * 1e3:.3f} ms/sample), "
-              f"CPU: workers {cpu:.2f} s, driver {own:.2f} s; load average up to {load:.2f} on {os.cpu_count()} cores")
-    ratio = results[1][0] / results[2][0]
-    print(f"  speed-up 1 -> 2 workers: {ratio:.2f}x (target >= 1.7x)")
+    """Wall and CPU times of a warm ``samples``-sample sweep on 1 and on 2 LocalCluster workers."""
+    results = {k: timed_sweep(k, samples) for k in (1, 2)}
+    for timing in results.values():
+        print(timing.line())
+    chunk = _config(samples).chunk
+    print(f"  speed-up 1 -> 2 workers: {results[1].wall / results[2].wall:.2f}x (target >= 1.8x on an idle "
+          f"machine); chunks of {chunk} samples; the driver's CPU includes the scheduler and the nannies, "
+          "which a LocalCluster runs in the driver's process")
 
 
-def main() -> None:
-    """Print the per-sample cost and the 1 -> 2 worker speed-up."""
+def _tree_usage(proc: subprocess.Popen, every: float = 0.25) -> tuple[dict[int, float], dict[int, float], dict]:
+    """Poll the process tree of ``proc`` until it ends: peak RSS (bytes) and CPU (s) per process, and its kind."""
+    import psutil
+
+    root = psutil.Process(proc.pid)
+    peak: dict[int, float] = {}
+    cpu: dict[int, float] = {}
+    kind: dict[int, str] = {}
+    while proc.poll() is None:
+        try:
+            procs = [root, *root.children(recursive=True)]
+        except psutil.NoSuchProcess:
+            break
+        for p in procs:
+            try:
+                with p.oneshot():
+                    rss, times, cmd = p.memory_info().rss, p.cpu_times(), " ".join(p.cmdline())
+            except psutil.Error:
+                continue
+            peak[p.pid] = max(peak.get(p.pid, 0), rss)
+            cpu[p.pid] = times.user + times.system
+            kind[p.pid] = "driver" if p.pid == root.pid else "worker" if "spawn_main" in cmd else "other"
+        time.sleep(every)
+    return peak, cpu, kind
+
+
+def million_cars(workers: int) -> None:
+    """``halfcar sweep`` of 1 000 000 samples over 4 parameters on ``workers`` workers, as a user runs it."""
+    with tempfile.TemporaryDirectory(prefix="halfcar-bench-") as tmp:
+        out = Path(tmp) / "million"
+        argv = [sys.executable, "-m", "halfcar_sym.cli", "sweep", *MILLION, "--workers", str(workers),
+                "--out", str(out), "--json"]
+        load0 = _load()
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp)
+        peak, cpu, kind = _tree_usage(proc)
+        stdout, stderr = proc.communicate()
+        wall = time.perf_counter() - t0
+        if proc.returncode != 0:
+            raise RuntimeError(f"halfcar sweep failed ({proc.returncode}): {stderr.strip()}")
+        summary = json.loads(stdout)
+        size = sum(f.stat().st_size for f in out.iterdir())
+    n = summary["samples"]
+    driver = sum(c for p, c in cpu.items() if kind[p] == "driver")
+    workers_cpu = sum(c for p, c in cpu.items() if kind[p] == "worker")
+    worker_rss = max((v for p, v in peak.items() if kind[p] == "worker"), default=0)
+    driver_rss = max(v for p, v in peak.items() if kind[p] == "driver")
+    print(f"halfcar sweep, {n} samples x 4 parameters, --workers {workers}: {wall:.1f} s wall (target < 120 s on 2 "
+          f"workers; the sweep itself {summary['seconds']:.1f} s), {wall / n * 1e6:.1f} us/sample; "
+          f"CPU workers {workers_cpu:.1f} s ({workers_cpu / n * 1e6:.1f} us/sample), driver {driver:.1f} s "
+          f"({driver / workers_cpu * 100:.1f} % of the workers', start-up and summary included); "
+          f"peak RSS driver {driver_rss / 1e6:.0f} MB, worker {worker_rss / 1e6:.0f} MB; "
+          f"{summary['chunks']} chunk files, {size / 1e6:.0f} MB; load average {load0:.2f} -> {_load():.2f}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Everything (no arguments), or ``million K ...``: the million-car sweep on K workers."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["million"]:
+        for k in argv[1:] or ["2"]:
+            million_cars(int(k))
+        return
     per_sample_cost()
     speed_up()
+    million_cars(2)
 
 
 if __name__ == "__main__":

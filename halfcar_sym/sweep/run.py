@@ -19,10 +19,12 @@
    and ``summary.json``.
 
 The driver never holds a whole result table: per sample it keeps only the
-summary columns (``SweepConfig.summary_columns``: 8 bytes per float, e.g.
-``4 + 4`` values, 65 bytes per sample for a 4-parameter ``stability`` sweep:
-65 MB for a million samples), plus, for a Latin hypercube only, the sampled
-values (8 bytes per varied parameter).
+summary columns (``SweepConfig.summary_columns``; ``stability``: the varied
+values, the spectral abscissa, the gain bound and the root count at 8 bytes
+each, and ``stable``: ``8 (d + 3) + 1`` bytes for ``d`` varied parameters, 57 MB
+for a million samples of 4), plus, for a Latin hypercube only, the sampled
+values (``8 d`` bytes).  The summary at the end needs about as much again for
+a moment (the ranks of one column at a time, the histograms' finite values).
 
 Files.  ``DIR/sweep.json`` holds the sweep's arguments; ``DIR/chunk-NNNNNN.parquet``
 (or ``.csv``) holds samples ``N*M .. N*M + M - 1`` with the columns ``sample``,

@@ -46,7 +46,8 @@ def spearman(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     if x.shape[0] != y.shape[0]:
         raise ValueError(f"x has {x.shape[0]} rows but y has {y.shape[0]}")
     keep = np.isfinite(y) & np.all(np.isfinite(x), axis=1)
-    x, y = x[keep], y[keep]
+    if not keep.all():  # (no copy of a million rows when every value is finite)
+        x, y = x[keep], y[keep]
     out = np.full(x.shape[1], np.nan)
     if y.size < 3:
         return out
