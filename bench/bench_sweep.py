@@ -8,17 +8,20 @@ bounded.  The machine's 2 cores are shared, so every line carries the load
 average (1 min) seen during the measurement, and CPU times beside wall times.
 
 ``python bench/bench_sweep.py`` runs everything; ``python bench/bench_sweep.py
-million 1`` runs only the million-car sweep on 1 worker (any worker counts).
+million 1`` runs only the million-car sweep on 1 worker (any worker counts),
+``python bench/bench_sweep.py client`` only the hand-started cluster.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -126,6 +129,58 @@ def speed_up(samples: int = SAMPLES) -> None:
           "which a LocalCluster runs in the driver's process")
 
 
+#: Environment of the hand-started workers below, as docs/sweep-cluster.md tells a cluster to set it.
+CLUSTER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+               "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False", "DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL": "1s"}
+
+
+@contextlib.contextmanager
+def hand_started_cluster(workers: int) -> Iterator[str]:
+    """``dask scheduler`` and ``dask worker ADDRESS --nthreads 1 --nworkers K`` as processes; their address."""
+    dask_cli = str(Path(sys.executable).with_name("dask"))
+    env = {**os.environ, **CLUSTER_ENV}
+    with tempfile.TemporaryDirectory(prefix="halfcar-bench-") as tmp:
+        address_file = Path(tmp) / "scheduler.json"
+        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env, "cwd": tmp}
+        scheduler = subprocess.Popen([dask_cli, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                      "--scheduler-file", str(address_file)], **quiet)
+        try:
+            deadline = time.monotonic() + 60
+            while not address_file.exists() or not address_file.read_text().strip():
+                if time.monotonic() > deadline or scheduler.poll() is not None:
+                    raise RuntimeError("dask scheduler did not start")
+                time.sleep(0.1)
+            time.sleep(0.2)  # the file is written in one go, but give it a moment
+            address = json.loads(address_file.read_text())["address"]
+            worker = subprocess.Popen([dask_cli, "worker", address, "--nthreads", "1", "--nworkers", str(workers),
+                                       "--no-dashboard"], **quiet)
+            try:
+                yield address
+            finally:
+                worker.terminate()
+                worker.wait(60)
+        finally:
+            scheduler.terminate()
+            scheduler.wait(60)
+
+
+def client_only_sweep(samples: int = SAMPLES, workers: int = 2) -> None:
+    """The driver's CPU when the scheduler and the workers are processes of their own (as on a real cluster)."""
+    from distributed import Client
+
+    with hand_started_cluster(workers) as address, Client(address, set_as_default=False) as client:
+        client.wait_for_workers(workers, timeout=120)
+        run_sweep(_config(4 * workers * 50, chunk=50), None, client)  # warm the workers
+        cpu0 = sum(client.run(time.process_time).values())
+        load0 = _load()
+        own0, t0 = time.process_time(), time.perf_counter()
+        run_sweep(_config(samples), None, client)  # the workers send their files' bytes; this process writes them
+        timing = Timing(samples, workers, time.perf_counter() - t0, sum(client.run(time.process_time).values()) - cpu0,
+                        time.process_time() - own0, max(load0, _load()))
+    print("hand-started cluster (dask scheduler, dask worker; the driver is only the client):")
+    print("  " + timing.line())
+
+
 def _tree_usage(proc: subprocess.Popen, every: float = 0.25) -> tuple[dict[int, float], dict[int, float], dict]:
     """Poll the process tree of ``proc`` until it ends: peak RSS (bytes) and CPU (s) per process, and its kind."""
     import psutil
@@ -188,8 +243,12 @@ def main(argv: list[str] | None = None) -> None:
         for k in argv[1:] or ["2"]:
             million_cars(int(k))
         return
+    if argv[:1] == ["client"]:
+        client_only_sweep()
+        return
     per_sample_cost()
     speed_up()
+    client_only_sweep()
     million_cars(2)
 
 

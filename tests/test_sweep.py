@@ -261,7 +261,25 @@ def test_workers_are_single_threaded_and_free_of_sympy(client):
 
     for has_sympy, threads, env in client.run(probe).values():
         assert not has_sympy and threads == 1 and env == "1"
+    # and no statistical profiler beside the running chunk (LOCAL_CLUSTER_CONFIG)
+    assert set(client.run(lambda: __import__("dask").config.get("distributed.worker.profile.enabled")).values()) == {
+        False}
     assert sum(client.nthreads().values()) == 2
+
+
+def test_the_worker_side_needs_neither_the_driver_nor_plotting():
+    """The warm-up and a task import ``sweep.chunk`` only: no cycle back to ``sweep.run`` (nor SymPy, matplotlib)."""
+    code = (
+        "import sys\n"
+        "from halfcar_sym.sweep.cluster import WarmKernels\n"
+        "WarmKernels('halfcar', 'stability', -1.4e5, 0.01, 0.2).setup()\n"
+        "from halfcar_sym.sweep.chunk import ChunkTask, run_task\n"
+        "wrong = ('halfcar_sym.sweep.run', 'halfcar_sym.sweep.summary', 'sympy', 'matplotlib')\n"
+        "print(sorted(m for m in wrong if m in sys.modules))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "[]"
 
 
 def test_workers_that_cannot_run_the_kernels_give_one_clear_error(client):
