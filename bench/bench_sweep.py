@@ -39,7 +39,7 @@ VARY = ["ke=+-20%", "me=+-20%", "mc=+-10%", "ce=+-20%", "csf=+-20%", "csr=+-20%"
 SAMPLES = 100_000
 #: The million-car sweep of issue 15 item 4.
 MILLION = ["--vary", "ke=+-10%", "--vary", "me=+-10%", "--vary", "mc=+-10%", "--vary", "ce=+-20%",
-           "--samples", "1000000", "--gain", "-120000", "--delay", "0.02"]
+           "--gain", "-120000", "--delay", "0.02"]
 
 
 def _config(samples: int, chunk: int | None = None) -> SweepConfig:
@@ -207,12 +207,29 @@ def _tree_usage(proc: subprocess.Popen, every: float = 0.25) -> tuple[dict[int, 
     return peak, cpu, kind
 
 
-def million_cars(workers: int) -> None:
-    """``halfcar sweep`` of 1 000 000 samples over 4 parameters on ``workers`` workers, as a user runs it."""
+@dataclass(frozen=True)
+class CliRun:
+    """One ``halfcar sweep`` process: wall (s), CPU (s) of the command and its workers, peak RSS (bytes)."""
+
+    samples: int
+    workers: int
+    wall: float
+    sweep_seconds: float
+    driver_cpu: float
+    workers_cpu: float
+    driver_rss: float
+    worker_rss: float
+    chunks: int
+    size: int
+    load: tuple[float, float]
+
+
+def cli_sweep(workers: int, samples: int = 1_000_000) -> CliRun:
+    """``halfcar sweep`` of ``samples`` samples over 4 parameters on ``workers`` workers, as a user runs it."""
     with tempfile.TemporaryDirectory(prefix="halfcar-bench-") as tmp:
         out = Path(tmp) / "million"
-        argv = [sys.executable, "-m", "halfcar_sym.cli", "sweep", *MILLION, "--workers", str(workers),
-                "--out", str(out), "--json"]
+        argv = [sys.executable, "-m", "halfcar_sym.cli", "sweep", *MILLION, "--samples", str(samples),
+                "--workers", str(workers), "--out", str(out), "--json"]
         load0 = _load()
         t0 = time.perf_counter()
         proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp)
@@ -223,17 +240,31 @@ def million_cars(workers: int) -> None:
             raise RuntimeError(f"halfcar sweep failed ({proc.returncode}): {stderr.strip()}")
         summary = json.loads(stdout)
         size = sum(f.stat().st_size for f in out.iterdir())
-    n = summary["samples"]
-    driver = sum(c for p, c in cpu.items() if kind[p] == "driver")
-    workers_cpu = sum(c for p, c in cpu.items() if kind[p] == "worker")
-    worker_rss = max((v for p, v in peak.items() if kind[p] == "worker"), default=0)
-    driver_rss = max(v for p, v in peak.items() if kind[p] == "driver")
-    print(f"halfcar sweep, {n} samples x 4 parameters, --workers {workers}: {wall:.1f} s wall (target < 120 s on 2 "
-          f"workers; the sweep itself {summary['seconds']:.1f} s), {wall / n * 1e6:.1f} us/sample; "
-          f"CPU workers {workers_cpu:.1f} s ({workers_cpu / n * 1e6:.1f} us/sample), driver {driver:.1f} s "
-          f"({driver / workers_cpu * 100:.1f} % of the workers', start-up and summary included); "
-          f"peak RSS driver {driver_rss / 1e6:.0f} MB, worker {worker_rss / 1e6:.0f} MB; "
-          f"{summary['chunks']} chunk files, {size / 1e6:.0f} MB; load average {load0:.2f} -> {_load():.2f}")
+    return CliRun(
+        samples=summary["samples"], workers=workers, wall=wall, sweep_seconds=summary["seconds"],
+        driver_cpu=sum(c for p, c in cpu.items() if kind[p] == "driver"),
+        workers_cpu=sum(c for p, c in cpu.items() if kind[p] == "worker"),
+        driver_rss=max(v for p, v in peak.items() if kind[p] == "driver"),
+        worker_rss=max((v for p, v in peak.items() if kind[p] == "worker"), default=0.0),
+        chunks=summary["chunks"], size=size, load=(load0, _load()),
+    )
+
+
+def million_cars(workers: int) -> None:
+    """The million-car sweep of issue 15, and the same command on 1000 samples (its fixed costs)."""
+    small, big = cli_sweep(workers, 1000), cli_sweep(workers)
+    n = big.samples
+    per_sample = (big.driver_cpu - small.driver_cpu) / (n - small.samples)
+    print(f"halfcar sweep, {n} samples x 4 parameters, --workers {workers}: {big.wall:.1f} s wall (target < 120 s "
+          f"on 2 workers; the sweep itself {big.sweep_seconds:.1f} s); CPU workers {big.workers_cpu:.1f} s "
+          f"({big.workers_cpu / n * 1e6:.1f} us/sample), driver {big.driver_cpu:.1f} s "
+          f"({big.driver_cpu / big.workers_cpu * 100:.1f} % of the workers'); peak RSS driver "
+          f"{big.driver_rss / 1e6:.0f} MB, worker {big.worker_rss / 1e6:.0f} MB; {big.chunks} chunk files, "
+          f"{big.size / 1e6:.0f} MB; load average {big.load[0]:.2f} -> {big.load[1]:.2f}")
+    print(f"  the same command on {small.samples} samples: {small.wall:.1f} s wall, driver {small.driver_cpu:.1f} s "
+          f"CPU (imports, cluster start and stop, summary, histograms), peak RSS driver {small.driver_rss / 1e6:.0f} "
+          f"MB; so per sample the driver adds {per_sample * 1e6:.2f} us "
+          f"({per_sample / (big.workers_cpu / n) * 100:.1f} % of a worker's CPU per sample)")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -353,11 +353,11 @@ def test_lapack_failure_is_a_convergence_error_and_a_bad_matrix_is_a_bug(monkeyp
 def test_default_chunk_follows_the_sample_count():
     from halfcar_sym.sweep.config import default_chunk
 
-    # samples / 20 rounded up to a multiple of 1000, within 1000 .. 10 000
-    assert [default_chunk(n) for n in (1, 4096, 20_000, 20_001, 100_000, 200_000, 10**6)] == [
-        1000, 1000, 1000, 2000, 5000, 10_000, 10_000]
-    cfg = config(samples=100_000, chunk=None)
-    assert cfg.chunk == 5000 and cfg.n_chunks == 20 and cfg.manifest()["chunk"] == 5000
+    # samples / 10 rounded up to a multiple of 1000, within 1000 .. 10 000
+    assert [default_chunk(n) for n in (1, 4096, 10_000, 10_001, 55_000, 100_000, 10**6)] == [
+        1000, 1000, 1000, 2000, 6000, 10_000, 10_000]
+    cfg = config(samples=50_000, chunk=None)
+    assert cfg.chunk == 5000 and cfg.n_chunks == 10 and cfg.manifest()["chunk"] == 5000
 
 
 def test_a_worker_does_not_recreate_a_removed_folder(tmp_path):

@@ -173,7 +173,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     group.add_argument("--connect-timeout", type=positive_number, default=DEFAULT_CONNECT_TIMEOUT, metavar="S",
                        help="seconds to wait for --scheduler (default %(default)s)")
     group.add_argument("--chunk", type=positive_int, metavar="M",
-                       help="samples per task and per file (default: N/20 rounded up to a multiple of 1000, "
+                       help="samples per task and per file (default: N/10 rounded up to a multiple of 1000, "
                        f"within {CHUNK_RANGE[0]}..{CHUNK_RANGE[1]})")
     group = parser.add_argument_group("output")
     group.add_argument("--out", metavar="DIR", help="folder for chunk files, summary and histograms (resumable)")

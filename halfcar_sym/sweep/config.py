@@ -19,7 +19,7 @@ from halfcar_sym.sweep.sampling import VarySpec
 ANALYSES = ("stability", "optimise")
 DEFAULT_DELAY_MAX = 0.2  # s
 #: Default chunk size: about ``samples / CHUNK_TASKS``, rounded up to a multiple of CHUNK_STEP, within CHUNK_RANGE.
-CHUNK_TASKS = 20
+CHUNK_TASKS = 10
 CHUNK_STEP = 1000
 CHUNK_RANGE = (1000, 10_000)
 LAYOUT_VERSION = 1
@@ -62,11 +62,12 @@ HISTOGRAMS = {
 
 
 def default_chunk(samples: int) -> int:
-    """Samples per chunk when none is given: ``samples / 20`` rounded up to a multiple of 1000, in 1000 .. 10 000.
+    """Samples per chunk when none is given: ``samples / 10`` rounded up to a multiple of 1000, in 1000 .. 10 000.
 
-    A chunk costs the driver a few ms (one task, one result); 10 000 samples
-    keep that near 1 % of a worker's time, and 20 chunks or more keep 2
-    workers evenly busy.
+    A chunk costs the driver about 7 ms (one task and its result, through the
+    scheduler), 1.4 % of a 10 000-sample chunk's 0.5 s on a worker; 10 chunks
+    or more keep 2 workers evenly busy (a larger cluster wants ``--chunk``
+    smaller than ``samples / workers``).
     """
     lo, hi = CHUNK_RANGE
     return int(min(hi, max(lo, -(-samples // (CHUNK_TASKS * CHUNK_STEP)) * CHUNK_STEP)))
