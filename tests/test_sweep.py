@@ -261,7 +261,8 @@ def test_workers_are_single_threaded_and_free_of_sympy(client):
 
     for has_sympy, threads, env in client.run(probe).values():
         assert not has_sympy and threads == 1 and env == "1"
-    # and no statistical profiler beside the running chunk (LOCAL_CLUSTER_CONFIG)
+    # and no statistical profiler beside the running chunk (LOCAL_CLUSTER_CONFIG), in a replacement worker too
+    # (test_killed_worker_... runs before this one)
     assert set(client.run(lambda: __import__("dask").config.get("distributed.worker.profile.enabled")).values()) == {
         False}
     assert sum(client.nthreads().values()) == 2

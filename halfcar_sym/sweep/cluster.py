@@ -15,6 +15,7 @@ exactly once, whatever ran twice.
 from __future__ import annotations
 
 import contextlib
+import copy
 import logging
 import os
 import signal
@@ -108,7 +109,7 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout: f
             client.close()
         return
     n = workers or os.cpu_count() or 1
-    with dask.config.set(LOCAL_CLUSTER_CONFIG):  # read when the scheduler, nannies and workers start
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):  # read when the scheduler and the nannies start
         cluster = LocalCluster(
             n_workers=n,
             threads_per_worker=1,
@@ -118,6 +119,9 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout: f
             silence_logs=logging.ERROR,
             env=dict(WORKER_ENV),
             preload=[__name__],
+            # A nanny hands its config to every worker it starts, a replacement too; its own copy is shallow
+            # (it would see the settings undone when this block ends), so give it a deep one.
+            config=copy.deepcopy(dask.config.config),
         )
     try:
         client = Client(cluster, set_as_default=False)
