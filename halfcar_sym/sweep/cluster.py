@@ -2,9 +2,12 @@
 
 A ``LocalCluster`` is started with one thread per worker process and
 ``NUMBA_NUM_THREADS=1`` (and single-threaded BLAS) in each worker's
-environment, so ``K`` workers use ``K`` cores and no more.  On an existing
-cluster (``scheduler=ADDRESS``) nothing about the cluster is changed; the
-warm-up plugin sets numba's thread count to 1 in each worker it runs on.
+environment, so ``K`` workers use ``K`` cores and no more, and with the dask
+settings of ``LOCAL_CLUSTER_CONFIG`` (no profiler in the workers, slower
+monitors).  On an existing cluster (``scheduler=ADDRESS``) nothing about the
+cluster is changed; the warm-up plugin sets numba's thread count to 1 in each
+worker it runs on.  This module imports the worker side (``sweep.chunk``),
+never the driver (``sweep.run``).
 
 ``map_chunks`` keeps a bounded window of chunk tasks in flight and yields each
 result as it finishes.  A worker that dies is replaced (by its nanny); the
