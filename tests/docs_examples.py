@@ -81,6 +81,8 @@ def read_page(path: Path, strict: bool = True) -> Page:
         options = dict(w.split("=", 1) for w in words[1:] if "=" in w)
         if strict and (language not in RUN_LANGUAGES | QUIET_LANGUAGES or flags - FLAGS):
             raise ValueError(f"{path.name}:{i + 1}: unknown fence {info!r}")
+        if strict and language in {"toml", "json"} and "file" not in options:
+            raise ValueError(f"{path.name}:{i + 1}: a {language} block names its file: {language} file=NAME")
         body = []
         j = i + 1
         while j < len(lines) and lines[j].rstrip() != fence:
@@ -328,6 +330,7 @@ def run_python(block: Block, namespace: dict) -> None:
         report = io.StringIO()
         runner = doctest.DocTestRunner(optionflags=TEXT_OPTIONS)
         runner.run(test, out=report.write, clear_globs=False)
+        namespace.update(test.globs)  # DocTest works on a copy
         assert runner.failures == 0, f"{block.where}: doctest failed\n{report.getvalue()}"
     else:
         exec(compile(block.text, block.where, "exec"), namespace)  # the docs' own example code

@@ -129,6 +129,27 @@ def test_console_blocks_state_exit_codes_and_stderr(tmp_path: Path, monkeypatch:
         ex.run_page(ex.Page(page, [bad]), tmp_path, slow=False)
 
 
+def test_a_stale_example_fails(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The roots example as the README printed it before the docs were checked: its size and bound had drifted."""
+    page = tmp_path / "p.md"
+    page.write_text(
+        "```console\n$ halfcar roots --gain -155000 --delay 0.02 --json\n"
+        '{"model": "halfcar", "gain": -155000.0, "delay": 0.02, "stable": false, "spectral_abscissa": 1.04842,\n'
+        ' "rightmost": {"re": 1.04842, "im": 0.0}, "roots": [{"re": 1.04842, "im": 0.0}, ...], "discretisation": 14,\n'
+        ' "method": "collocation", "unstable_count": 1, "rest_below": -5.27823}\n```\n'
+    )
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(AssertionError, match=r"\$\.discretisation: expected a number|discretisation.*does not round"):
+        ex.run_page(ex.read_page(page), tmp_path, slow=False)
+
+
+def test_fences_name_their_files(tmp_path: Path) -> None:
+    page = tmp_path / "p.md"
+    page.write_text('```json\n{"a": 1}\n```\n')
+    with pytest.raises(ValueError, match="names its file"):
+        ex.read_page(page)
+
+
 def test_slugs_follow_github() -> None:
     assert ex.slug("`halfcar routh`") == "halfcar-routh"
     assert ex.slug("Output folders, size limits and exit codes") == "output-folders-size-limits-and-exit-codes"

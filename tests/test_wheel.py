@@ -42,6 +42,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> dict:
     dist = base / "dist"
     build = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index", "-q",
+         "--disable-pip-version-check",
          "-w", str(dist), str(source)],
         capture_output=True, text=True,
     )
@@ -49,7 +50,8 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> dict:
     (wheel,) = dist.glob("halfcar_sym-*.whl")
     site = base / "site"
     install = subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-index", "-q", "--target", str(site), str(wheel)],
+        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-index", "-q", "--disable-pip-version-check",
+         "--target", str(site), str(wheel)],
         capture_output=True, text=True,
     )
     assert install.returncode == 0, install.stdout + install.stderr

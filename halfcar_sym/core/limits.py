@@ -2,7 +2,7 @@
 
 Each check estimates what a request needs (bytes of memory, seconds, or a count)
 from per-unit costs measured on the reference machine (24 GiB, 2 cores shared
-with other work; the README lists them) and raises ``SizeLimitError`` (exit 2)
+with other work; docs/limits.md lists them) and raises ``SizeLimitError`` (exit 2)
 with the estimate and the limit when it is beyond it.  The checks allocate
 nothing and take microseconds.  ``name`` is how the caller names the argument
 (the library: ``points``; the command line: ``--points``).
