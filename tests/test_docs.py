@@ -91,6 +91,54 @@ def test_layout_names_every_package_folder() -> None:
     assert rows == folders
 
 
+def _code_spans() -> list[tuple[str, str]]:
+    return [(p.name, span) for p in PAGES for line in READ[p].prose for span in re.findall(r"`([^`]+)`", line)]
+
+
+def test_named_files_and_modules_exist() -> None:
+    """Every source path, module and ``module.function`` the pages name in code exists (no stale layout)."""
+    import importlib
+
+    bad = []
+    stability = {p.stem for p in (ROOT / "halfcar_sym" / "stability").glob("*.py")}
+    for page, span in _code_spans():
+        path = re.fullmatch(r"(?:python -m )?((?:halfcar_sym|tests|bench|generated)/[\w/]*(?:\.py)?)", span)
+        dotted = re.fullmatch(r"(?:python -m )?(halfcar_sym(?:\.\w+)+)(?:\(.*\))?", span)
+        short = re.fullmatch(r"(\w+)\.(\w+)", span)
+        if path and not (ROOT / path.group(1)).exists():
+            bad.append(f"{page}: {span}")
+        elif dotted:
+            parts = dotted.group(1).split(".")
+            for k in range(len(parts), 0, -1):
+                try:
+                    obj = importlib.import_module(".".join(parts[:k]))
+                except ImportError:
+                    continue
+                try:
+                    for name in parts[k:]:
+                        obj = getattr(obj, name)
+                except AttributeError:
+                    bad.append(f"{page}: {span}")
+                break
+        elif short and short.group(1) in stability and short.group(2) not in {"py", "csv", "npz", "png"}:
+            module = importlib.import_module(f"halfcar_sym.stability.{short.group(1)}")
+            if not hasattr(module, short.group(2)):
+                bad.append(f"{page}: {span}")
+    assert not bad, bad
+
+
+def test_layout_rows_name_files_that_exist() -> None:
+    """The module files named in a row of docs/layout.md's folder table are in that folder."""
+    missing = []
+    for line in (ROOT / "docs" / "layout.md").read_text().splitlines():
+        row = re.match(r"^\| `((?:halfcar_sym/)?[a-z_]+/)` \|(.*)\|$", line)
+        if row:
+            folder = ROOT / ("generated/" if row.group(1) == "generated/" else row.group(1))
+            missing += [f"{row.group(1)}{n}" for n in re.findall(r"`(\w+\.py)`", row.group(2))
+                        if not (folder / n).exists()]
+    assert not missing, missing
+
+
 def test_readme_starts_with_the_two_commands() -> None:
     """The README opens with the set-up commands, nothing before them but the title."""
     lines = (ROOT / "README.md").read_text().splitlines()
