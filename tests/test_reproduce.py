@@ -118,3 +118,14 @@ def test_report_folder_lists_what_it_holds(report):
     manifest = read_output_manifest(report)
     assert manifest["command"] == "reproduce"
     assert manifest["files"] == sorted(p.name for p in report.iterdir() if p.name != OUTPUT_MANIFEST)
+
+
+def test_report_equals_the_committed_one(tmp_path):
+    """The committed ``report/`` is what ``halfcar reproduce`` writes: same text, summary numbers to 1e-12."""
+    from pathlib import Path
+
+    from tests.report_compare import report_differences
+
+    committed = Path(__file__).resolve().parents[1] / "report"
+    reproduce(tmp_path / "report", "both", quiet=True)
+    assert report_differences(committed, tmp_path / "report") == []
