@@ -20,7 +20,7 @@ def _walk(a: Any, b: Any, where: str, rtol: float, found: list[str]) -> None:
             found.append(f"{where}: {len(a)} entries against {len(b)}")
         for i, (x, y) in enumerate(zip(a, b)):
             _walk(x, y, f"{where}[{i}]", rtol, found)
-    elif isinstance(a, bool) or isinstance(b, bool) or isinstance(a, str) or isinstance(b, str) or a is None or b is None:
+    elif any(isinstance(x, bool | str) or x is None for x in (a, b)):
         if a != b:
             found.append(f"{where}: {a!r} against {b!r}")
     elif isinstance(a, int | float) and isinstance(b, int | float):
