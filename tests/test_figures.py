@@ -108,6 +108,22 @@ def test_chart_legend_leaves_the_stable_region_visible(paper_chart):
     assert any("-P(0)/Q(0) = -150000" in label for label in _labels(fig))
 
 
+def test_chart_of_a_long_delay_window_draws_no_curve_it_cannot_show(halfcar):
+    """Over 0..1e6 s a branch has millions of crossing curves (k up to tau w / 2 pi): none drawn, and said so."""
+    import tracemalloc
+
+    p = halfcar.parameters()
+    result = chart(halfcar, p, np.linspace(-2e5, 2e5, 20), np.linspace(0.0, 1e6, 20))
+    tracemalloc.start()
+    fig = chart_figure(halfcar, p, result)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    black = [ln for ln in fig.axes[0].lines if ln.get_color() == "black" and len(ln.get_xdata()) > 0]
+    assert black == []
+    assert any("not drawn" in label for label in _labels(fig))
+    assert peak < 200e6  # bytes: drawing 400 curves of 40 001 points took over 1 GB
+
+
 def test_margin_chart_names_its_real_root_boundary(halfcar):
     """With margin A the real root crosses Re s = -A on g = -e^(-A tau) P(-A)/Q(-A), not at g = -P(0)/Q(0).
 

@@ -8,6 +8,10 @@ from halfcar_sym.stability.chart import ChartResult
 from halfcar_sym.stability.crossing import crossing_curves
 
 
+#: Crossing curves per gain branch beyond which the figure could not tell them apart (a long delay window).
+MAX_CURVES = 60
+
+
 def _curve_segments(gains: np.ndarray, delays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """NaN-separated polyline through ``(gains, delays)``, broken where the phase wraps (a jump in delay)."""
     g = np.array(gains, dtype=float)
@@ -87,10 +91,14 @@ def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float
         w = np.geomspace(1e-3, 1e4, 40001)
         gain_only = crossing_curves(model, p, w, n_k=1).gain
         w_top = float(w[gain_only <= top].max()) if np.any(gain_only <= top) else 0.0
-        n_k = min(int(np.ceil(t_hi * w_top / (2 * np.pi))) + 1, 400)
-        curves = crossing_curves(model, p, w, n_k=n_k)
+        n_k = int(np.ceil(t_hi * w_top / (2 * np.pi))) + 1
+        drawn = n_k <= MAX_CURVES
+        curves = crossing_curves(model, p, w, n_k=n_k if drawn else 0)
         keep = curves.gain <= top
         labelled = False
+        if not drawn:
+            ax.plot([], [], color="black", linewidth=0.8,
+                    label=f"crossing curves T_k(w) not drawn: {n_k} per branch, denser than the figure shows")
         for sign, branch in ((1.0, curves.delay_positive), (-1.0, curves.delay_negative)):
             for k in range(branch.shape[0]):
                 tk = np.where(keep & (branch[k] >= t_lo) & (branch[k] <= t_hi), branch[k], np.nan)
