@@ -7,7 +7,6 @@ import numpy as np
 from halfcar_sym.stability.chart import ChartResult
 from halfcar_sym.stability.crossing import crossing_curves
 
-
 #: Crossing curves per gain branch beyond which the figure could not tell them apart (a long delay window).
 MAX_CURVES = 60
 
