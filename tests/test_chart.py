@@ -259,3 +259,21 @@ def test_scan_text_when_s_zero_is_always_a_root(tmp_path):
     assert "g = inf" not in res.stdout
     assert "s = 0 is a root for every gain and delay (P(0) = Q(0) = 0)" in res.stdout
     assert "stable fraction of the cells: 0.0000" in res.stdout
+
+
+@pytest.mark.parametrize(
+    ("gains", "needle"),
+    [
+        (("-1e30", "1e30"), "a count holds at most"),  # about 2e12 crossings below 0.1 s
+        (("1e49", "1e50"), "beyond what float64 can evaluate"),  # crossings near 1e24 rad/s
+        (("1e99", "1e100"), "beyond what float64 can evaluate"),  # once reported as stable: no crossing found
+    ],
+)
+def test_scan_refuses_gains_whose_crossings_cannot_be_counted(gains, needle, tmp_path, capsys):
+    """At huge ``|g| tau`` the counts overflowed int64 (stable_fraction 1.0) or no crossing was found at all."""
+    from halfcar_sym.cli import main
+
+    code = main(["scan", "--gain", *gains, "--delay", "0", "0.1", "--grid", "5", "5", "--out", str(tmp_path / "s")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and needle in err
+    assert not (tmp_path / "s").exists()

@@ -512,6 +512,17 @@ class ChartResult:
         return [(float(lo), float(hi)) for lo, hi in zip(self.interval_lo[a:b], self.interval_hi[a:b])]
 
 
+def _check_totals(gains: np.ndarray, totals: np.ndarray, margin: float, tau_max: float) -> None:
+    """``SizeLimitError`` if a column crosses more often than a count can be held exactly (huge ``|g| tau``)."""
+    if totals.size and not (np.all(np.isfinite(totals)) and totals.max() < limits.MAX_COUNT):
+        worst = int(np.argmax(np.where(np.isfinite(totals), totals, np.inf)))
+        about = f"about {totals[worst]:.3g}" if np.isfinite(totals[worst]) else "too many to count"
+        raise SizeLimitError(
+            f"gain {gains[worst]:g}: {about} crossings of Re s = {-margin:g} up to delay {tau_max:g} s, and a count "
+            f"holds at most {limits.MAX_COUNT:.3g} exactly; use smaller gains or a shorter delay window"
+        )
+
+
 def _check_grid(gains: np.ndarray, delays: np.ndarray, margin: float) -> None:
     if gains.ndim != 1 or delays.ndim != 1:
         raise InputError("gains and delays must be 1-D arrays")
@@ -592,6 +603,7 @@ def chart(
         di_gain, di_freq = (float(v) for v in delay_independent_bound(P, Q))
     else:
         di_gain = di_freq = None
+    _check_totals(gains, totals, margin, float(sorted_delays[-1]) if n_d else 0.0)
     return ChartResult(
         gains=gains,
         delays=delays,

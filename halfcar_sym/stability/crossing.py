@@ -308,6 +308,22 @@ def check_gain_range(P: np.ndarray, Q: np.ndarray, gain: float) -> None:
         c = pp - np.float64(gain) ** 2 * qq
     if not np.all(np.isfinite(c)):
         raise InputError(f"gain {gain:g}: the crossing polynomial |P|^2 - g^2 |Q|^2 overflows float64 at this gain")
+    # Fujiwara's bound on its roots x = w^2: evaluating it up there must not overflow either
+    nz = np.flatnonzero(c)
+    if nz.size < 2:
+        return
+    lead, rest = c[nz[0]], c[nz[0] + 1 :]
+    k = np.arange(1, rest.size + 1, dtype=np.float64)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        ratios = np.abs(rest / lead)
+        ratios[-1] /= 2.0
+        log_bound = math.log(2.0) + float(np.max(np.where(ratios > 0, np.log(ratios) / k, -np.inf)))
+    degree = rest.size
+    if degree * max(log_bound, 0.0) + math.log(abs(lead)) > 700.0:
+        raise InputError(
+            f"gain {gain:g}: the crossing frequencies (up to about {math.exp(log_bound / 2):.3g} rad/s) are "
+            "beyond what float64 can evaluate the crossing polynomial at"
+        )
 
 
 def _pq(model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
