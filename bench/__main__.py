@@ -1,15 +1,21 @@
 """Run every benchmark module ``bench/bench_*.py`` (each has ``main()``), in name order.
 
 Each module runs in a fresh interpreter, so one benchmark's imports (for
-example a baseline library that configures logging) cannot disturb another.
+example a baseline library that configures logging) cannot disturb another,
+and in an empty temporary working directory, so nothing a benchmark or a
+baseline does depends on (or writes into) the folder ``make bench`` ran in:
+jitcdde, for one, builds its C module with setuptools, which reads any
+``pyproject.toml`` in the working directory.
 ``python -m bench [NAME ...]`` runs only the modules whose names contain one of NAME.
 """
 
 from __future__ import annotations
 
+import os
 import pkgutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 
@@ -19,12 +25,15 @@ def main(argv: list[str]) -> int:
     names = sorted(m.name for m in pkgutil.iter_modules([str(here)]) if m.name.startswith("bench_"))
     if argv:
         names = [n for n in names if any(a in n for a in argv)]
+    root = str(here.parent)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (root, os.environ.get("PYTHONPATH")))))
     failed = []
     for name in names:
         print(f"== {name}", flush=True)
         code = f"import bench.{name} as b; b.main()"
-        if subprocess.run([sys.executable, "-c", code], cwd=here.parent).returncode != 0:
-            failed.append(name)
+        with tempfile.TemporaryDirectory(prefix="halfcar-bench-") as cwd:
+            if subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env).returncode != 0:
+                failed.append(name)
         print(flush=True)
     if failed:
         print(f"failed: {', '.join(failed)}", file=sys.stderr)

@@ -8,6 +8,7 @@ same construction the tests use.  jitcdde integrates the same system, with
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -68,7 +69,9 @@ def _jitcdde_setup(A0, A1, B, Cy, Cd, tau):
          + sum(Cd[k, c] * f[c] for c in range(n) if Cd[k, c] != 0) for k in range(nz)]
     dde = jitcdde(f + [zk**2 for zk in z], max_delay=max(tau, 1e-3), verbose=False)
     t0 = time.perf_counter()
-    dde.compile_C(simplify=False, verbose=False)
+    with tempfile.TemporaryDirectory(prefix="jitcdde-") as build, contextlib.chdir(build):
+        # jitcdde calls setuptools' setup(), which reads the working directory's pyproject.toml/setup.cfg.
+        dde.compile_C(simplify=False, verbose=False)
     return (dde, time.perf_counter() - t0), ""
 
 
