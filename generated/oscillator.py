@@ -45,11 +45,13 @@ Q_PRETTY = ('1',)
 @njit(cache=True)
 def char_coeffs(p):
     """Coefficients of P(s) and Q(s), highest degree first: det A = P + g e^{-s tau} Q."""
+    zeta = p[0]
+    wn = p[1]
     P = np.zeros(3)
     Q = np.zeros(1)
     P[0] = 1.0
-    P[1] = 2*p[1]*p[0]
-    P[2] = p[1]**2
+    P[1] = 2*wn*zeta
+    P[2] = wn**2
     Q[0] = 1.0
     return P, Q
 
@@ -57,10 +59,12 @@ def char_coeffs(p):
 @njit(cache=True)
 def char_det(s, g, tau, p):
     """Characteristic function det A(s) = P(s) + g e^{-s tau} Q(s) at complex s."""
+    zeta = p[0]
+    wn = p[1]
     E = g * cmath.exp(-s * tau)
     P0 = 1.0
-    P1 = 2*p[1]*p[0]
-    P2 = p[1]**2
+    P1 = 2*wn*zeta
+    P2 = wn**2
     Q0 = 1.0
     D = E*Q0 + P2 + s*(P0*s + P1)
     return D
@@ -69,10 +73,12 @@ def char_det(s, g, tau, p):
 @njit(cache=True)
 def char_det_ds(s, g, tau, p):
     """det A(s) and its derivative d/ds at complex s (for Newton's method)."""
+    zeta = p[0]
+    wn = p[1]
     E = g * cmath.exp(-s * tau)
     P0 = 1.0
-    P1 = 2*p[1]*p[0]
-    P2 = p[1]**2
+    P1 = 2*wn*zeta
+    P2 = wn**2
     Q0 = 1.0
     x0 = E*Q0
     x1 = P0*s
@@ -84,9 +90,11 @@ def char_det_ds(s, g, tau, p):
 @njit(cache=True)
 def re_im(w, p):
     """Real polynomials PR, PI, QR, QI of P(i w) = PR + i PI and Q(i w) = QR + i QI, w in rad/s."""
+    zeta = p[0]
+    wn = p[1]
     P0 = 1.0
-    P1 = 2*p[1]*p[0]
-    P2 = p[1]**2
+    P1 = 2*wn*zeta
+    P2 = wn**2
     Q0 = 1.0
     PR = -P0*w**2 + P2
     PI = P1*w
@@ -98,9 +106,11 @@ def re_im(w, p):
 @njit(cache=True)
 def cos_sin(g, w, p):
     """F1, F2 of the paper's eq. (5): on a crossing, cos(w tau) = F1 and sin(w tau) = F2."""
+    zeta = p[0]
+    wn = p[1]
     P0 = 1.0
-    P1 = 2*p[1]*p[0]
-    P2 = p[1]**2
+    P1 = 2*wn*zeta
+    P2 = wn**2
     Q0 = 1.0
     x0 = 1/(Q0*g)
     F1 = -x0*(-P0*w**2 + P2)
@@ -111,10 +121,12 @@ def cos_sin(g, w, p):
 @njit(cache=True)
 def crossing_coeffs(g, p):
     """Coefficients in z = w^2 of |P(i w)|^2 - g^2 |Q(i w)|^2, highest degree first."""
+    zeta = p[0]
+    wn = p[1]
     c = np.zeros(3)
     P0 = 1.0
-    P1 = 2*p[1]*p[0]
-    P2 = p[1]**2
+    P1 = 2*wn*zeta
+    P2 = wn**2
     Q0 = 1.0
     c[0] = P0**2
     c[1] = -2*P0*P2 + P1**2
@@ -125,14 +137,16 @@ def crossing_coeffs(g, p):
 @njit(cache=True)
 def matrices(p):
     """M, C, K, Kd and b of M q'' + C q' + K q + g Kd q(t - tau) = b u."""
+    zeta = p[0]
+    wn = p[1]
     M = np.zeros((1, 1))
     C = np.zeros((1, 1))
     K = np.zeros((1, 1))
     Kd = np.zeros((1, 1))
     b = np.zeros(1)
     M[0, 0] = 1.0
-    C[0, 0] = 2*p[1]*p[0]
-    K[0, 0] = p[1]**2
+    C[0, 0] = 2*wn*zeta
+    K[0, 0] = wn**2
     Kd[0, 0] = 1.0
     b[0] = 1.0
     return M, C, K, Kd, b
@@ -141,12 +155,14 @@ def matrices(p):
 @njit(cache=True)
 def first_order(g, p):
     """A0, A1, B of y' = A0 y + A1 y(t - tau) + B u, y = [q, q'] (A1 includes g)."""
+    zeta = p[0]
+    wn = p[1]
     A0 = np.zeros((2, 2))
     A1 = np.zeros((2, 2))
     B = np.zeros(2)
     A0[0, 1] = 1.0
-    A0[1, 0] = -p[1]**2
-    A0[1, 1] = -2*p[1]*p[0]
+    A0[1, 0] = -wn**2
+    A0[1, 1] = -2*wn*zeta
     A1[1, 0] = -g
     B[0] = 0.0
     B[1] = 1.0
@@ -156,14 +172,18 @@ def first_order(g, p):
 @njit(cache=True)
 def rhs(y, yd, u, g, p, out):
     """Write y' = A0 y + A1 y(t - tau) + B u into out; yd is the delayed state y(t - tau)."""
+    zeta = p[0]
+    wn = p[1]
     out[0] = y[1]
-    out[1] = -y[0]*p[1]**2 - 2*y[1]*p[1]*p[0] - yd[0]*g + u
+    out[1] = -y[0]*wn**2 - 2*y[1]*wn*zeta - yd[0]*g + u
     return out
 
 
 @njit(cache=True)
 def output_matrix(p):
     """Output k is d^ORDER[k]/dt^ORDER[k] of (row k of this matrix) . q."""
+    zeta = p[0]
+    wn = p[1]
     O = np.zeros((2, 1))
     O[0, 0] = 1.0
     O[1, 0] = 1.0
@@ -173,6 +193,8 @@ def output_matrix(p):
 @njit(cache=True)
 def transfer_coeffs(p):
     """Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q)."""
+    zeta = p[0]
+    wn = p[1]
     NP = np.zeros((2, 3))
     NQ = np.zeros((2, 3))
     NP[0, 2] = 1.0

@@ -141,11 +141,11 @@ def _chart_block(P, Q, gains, delays, tau_max, alpha, counts, n0, starts, ev_t, 
         if n_ev + m > ev_t.shape[0]:
             size = max(2 * ev_t.shape[0], n_ev + m)
             new_t, new_w, new_c = np.empty(size), np.empty(size), np.empty(size, dtype=np.int64)
-            new_t[:n_ev], new_w[:n_ev], new_c[:n_ev] = ev_t[:n_ev], ev_w[:n_ev], ev_c[:n_ev]
+            for k in range(n_ev):  # element copies: slice assignment compiles numba's string formatting
+                new_t[k], new_w[k], new_c[k] = ev_t[k], ev_w[k], ev_c[k]
             ev_t, ev_w, ev_c = new_t, new_w, new_c
-        ev_t[n_ev : n_ev + m] = taus
-        ev_w[n_ev : n_ev + m] = ws
-        ev_c[n_ev : n_ev + m] = chs
+        for k in range(m):
+            ev_t[n_ev + k], ev_w[n_ev + k], ev_c[n_ev + k] = taus[k], ws[k], chs[k]
         n_ev += m
         starts[i + 1] = n_ev
     return ev_t, ev_w, ev_c, n_ev

@@ -33,6 +33,7 @@ from halfcar_sym.analysis.polynomials import (
     routh_count,
     square_magnitude,
 )
+from halfcar_sym.analysis.sorting import stable_order
 from halfcar_sym.errors import ModelError
 
 TWO_PI = 2.0 * math.pi
@@ -46,7 +47,9 @@ def crossing_polynomials(P, Q):
     pp = square_magnitude(P)
     qq0 = square_magnitude(Q)
     qq = np.zeros(pp.shape[0])
-    qq[pp.shape[0] - qq0.shape[0] :] = qq0
+    off = pp.shape[0] - qq0.shape[0]
+    for k in range(qq0.shape[0]):
+        qq[off + k] = qq0[k]
     return pp, qq
 
 
@@ -167,8 +170,21 @@ def column_events_pq(P, Q, pp, qq, g, tau_max):
             chs[e] = change[j]
             e += 1
             k += 1
-    order = np.argsort(taus[:e], kind="mergesort")
-    return n0, taus[:e][order], ws[:e][order], chs[:e][order]
+    taus, ws, chs = sorted_events(taus[:e], ws[:e], chs[:e])
+    return n0, taus, ws, chs
+
+
+@njit(cache=True)
+def sorted_events(taus, ws, chs):
+    """The events ``(taus, ws, chs)`` sorted by delay, ties in their given order (new arrays)."""
+    order = stable_order(taus)
+    n = order.shape[0]
+    t_out, w_out, c_out = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64)
+    for i in range(n):
+        t_out[i] = taus[order[i]]
+        w_out[i] = ws[order[i]]
+        c_out[i] = chs[order[i]]
+    return t_out, w_out, c_out
 
 
 @njit(cache=True)

@@ -66,7 +66,7 @@ def _past_dense(j, theta, h, m, grid_y, grid_f, hist_y, hist_f, out):
             out[r] = a * grid_y[i0, r] + b * grid_f[i0, r] + c * grid_y[i1, r] + d * grid_f[i1, r]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _apply(MT, v, w):
     """w = M v for M stored transposed (MT = M^T), as column updates (2-D indexing: no row views)."""
     for r in range(w.shape[0]):

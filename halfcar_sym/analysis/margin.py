@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from halfcar_sym.analysis.crossing import crossing_polynomials
+from halfcar_sym.analysis.crossing import crossing_polynomials, sorted_events
 from halfcar_sym.analysis.polynomials import (
     horner,
     horner_complex,
@@ -33,6 +33,7 @@ from halfcar_sym.analysis.polynomials import (
     routh_count,
     shift,
 )
+from halfcar_sym.analysis.sorting import sort_in_place
 
 TWO_PI = 2.0 * math.pi
 #: Largest change of H (rad) allowed between two samples of the trace.
@@ -68,9 +69,10 @@ def _push(buf_t, buf_w, buf_c, n, t, w, c):
         new_t = np.empty(2 * buf_t.shape[0])
         new_w = np.empty(2 * buf_t.shape[0])
         new_c = np.empty(2 * buf_t.shape[0], dtype=np.int64)
-        new_t[:n] = buf_t[:n]
-        new_w[:n] = buf_w[:n]
-        new_c[:n] = buf_c[:n]
+        for k in range(n):  # element copies: slice assignment compiles numba's string formatting
+            new_t[k] = buf_t[k]
+            new_w[k] = buf_w[k]
+            new_c[k] = buf_c[k]
         buf_t, buf_w, buf_c = new_t, new_w, new_c
     buf_t[n] = t
     buf_w[n] = w
@@ -136,10 +138,12 @@ def margin_events(P, Q, g, alpha, tau_max):
     z_hi, _ = real_roots(c_hi, 0.0, z_top)
     brk = np.empty(z_lo.shape[0] + z_hi.shape[0] + 2)
     brk[0] = 0.0
-    brk[1 : 1 + z_lo.shape[0]] = z_lo
-    brk[1 + z_lo.shape[0] : 1 + z_lo.shape[0] + z_hi.shape[0]] = z_hi
+    for k in range(z_lo.shape[0]):
+        brk[1 + k] = z_lo[k]
+    for k in range(z_hi.shape[0]):
+        brk[1 + z_lo.shape[0] + k] = z_hi[k]
     brk[-1] = z_top
-    brk = np.sort(brk)
+    sort_in_place(brk)
     for i in range(brk.shape[0] - 1):
         za, zb = brk[i], brk[i + 1]
         if zb <= za:
@@ -185,8 +189,8 @@ def margin_events(P, Q, g, alpha, tau_max):
                     if ch != 0 and wc > 0.0:
                         buf_t, buf_w, buf_c, n = _push(buf_t, buf_w, buf_c, n, tc, wc, 2 * ch)
             w, r, dlog, arg, h_side = w_new, r_new, dlog_new, arg_new, h_new
-    order = np.argsort(buf_t[:n], kind="mergesort")
-    return n0, buf_t[:n][order], buf_w[:n][order], buf_c[:n][order]
+    taus, ws, chs = sorted_events(buf_t[:n], buf_w[:n], buf_c[:n])
+    return n0, taus, ws, chs
 
 
 @njit(cache=True)

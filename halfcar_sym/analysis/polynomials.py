@@ -200,9 +200,11 @@ def real_roots(c, lo, hi):
         return roots[:0], mult[:0]
     # derivative chain: chain[m] = c^(m), m = 0..n-1
     chain = np.zeros((n, n + 1))
-    chain[0, :] = c
+    for k in range(n + 1):  # element loops, not slice assignment: that compiles numba's string formatting
+        chain[0, k] = c[k]
     for m in range(1, n):
-        chain[m, : n + 1 - m] = derivative(chain[m - 1, : n + 2 - m])
+        for k in range(n + 1 - m):
+            chain[m, k] = chain[m - 1, k] * (n + 1 - m - k)
     points = np.empty(n + 2)
     crit = np.empty(n + 1)
     n_crit = 0  # roots of c^(m+1) inside (lo, hi), ascending

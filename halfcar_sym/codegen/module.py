@@ -9,6 +9,9 @@ reproducible byte for byte.
 
 from __future__ import annotations
 
+import keyword
+import re
+
 import sympy as sp
 
 from halfcar_sym.codegen.kernel import Kernel
@@ -51,6 +54,31 @@ def _matrix_fill(target: str, mat: sp.Matrix) -> list[tuple[str, sp.Expr]]:
 
 def _pad(coeffs: list[sp.Expr], n: int) -> list[sp.Expr]:
     return [sp.Integer(0)] * (n - len(coeffs)) + list(coeffs)
+
+
+#: Names a kernel uses for itself (arguments, results, modules); a parameter so named stays ``p[i]``.
+_KERNEL_NAMES = frozenset(
+    "p s g tau w y yd u out E D dD P Q c M C K Kd b A0 A1 B O NP NQ PR PI QR QI F1 F2 cmath np njit".split()
+)
+
+
+def _parameter_names(model: Model) -> dict[sp.Symbol, str]:
+    """How each parameter appears in a kernel body: its own name, read once from ``p`` at the top.
+
+    Named locals instead of ``p[i]`` in every term keep the bodies legible and
+    cut numba's compile time (one array read per parameter instead of hundreds).
+    """
+    names: dict[sp.Symbol, str] = {}
+    for i, par in enumerate(model.parameters):
+        name = str(par.symbol)
+        clash = (
+            not name.isidentifier()
+            or keyword.iskeyword(name)
+            or name in _KERNEL_NAMES
+            or re.fullmatch(r"[xPQ]\d+", name) is not None
+        )
+        names[par.symbol] = f"p[{i}]" if clash else name
+    return names
 
 
 def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kernel]:
@@ -269,7 +297,8 @@ def render(model: Model, source: str) -> str:
     ls = linear_system(model)
     ch = characteristic(ls)
     fo = first_order(ls)
-    names: dict[sp.Symbol, str] = {par.symbol: f"p[{i}]" for i, par in enumerate(model.parameters)}
+    names = _parameter_names(model)
+    unpack = [f"{name} = p[{i}]" for i, name in enumerate(names.values()) if name != f"p[{i}]"]
     n2 = 2 * len(model.coordinates)
     names.update({sp.Symbol(f"_y{i}"): f"y[{i}]" for i in range(n2)})
     names.update({sp.Symbol(f"_yd{i}"): f"yd[{i}]" for i in range(n2)})
@@ -291,5 +320,9 @@ def render(model: Model, source: str) -> str:
         "import numpy as np\n"
         "from numba import njit\n\n"
     )
-    body = "\n\n".join(k.render(printer) for k in _kernels(ls, ch, fo))
+    kernels = _kernels(ls, ch, fo)
+    for k in kernels:
+        if "p" in k.args:
+            k.before = unpack + k.before
+    body = "\n\n".join(k.render(printer) for k in kernels)
     return header + _metadata(model, ls, ch) + "\n\n" + body + "\n" + _TEMPLATE_KERNELS
