@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 
-REPEAT = 3
+REPEAT = int(os.environ.get("BENCH_STARTUP_REPEAT", "3"))
 GAIN, DELAY = "-155000", "0.02"  # the paper's optimum
 #: (label, arguments): each command with only its required arguments.
 COMMANDS = (

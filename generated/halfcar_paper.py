@@ -52,7 +52,6 @@ P_PRETTY = ('Ic*mc*me', '                                                       
 Q_PRETTY = ('Ic*mc', '                    2            2       \nIc*csf + Ic*csr + Lf *csf*mc + Lr *csr*mc', '                    2             2                              2             2       \nIc*ksf + Ic*ksr + Lf *csf*csr + Lf *ksf*mc + 2*Lf*Lr*csf*csr + Lr *csf*csr + Lr *ksr*mc', '  2             2                                                 2             2        \nLf *csf*ksr + Lf *csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr *csf*ksr + Lr *csr*ksf', '  2                               2        \nLf *ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr *ksf*ksr')
 
 
-@njit(cache=True)
 def char_coeffs(p):
     """Coefficients of P(s) and Q(s), highest degree first: det A = P + g e^{-s tau} Q."""
     Lf = p[0]
@@ -517,7 +516,6 @@ def crossing_coeffs(g, p):
     return c
 
 
-@njit(cache=True)
 def matrices(p):
     """M, C, K, Kd and b of M q'' + C q' + K q + g Kd q(t - tau) = b u."""
     Lf = p[0]
@@ -577,7 +575,6 @@ def matrices(p):
     return M, C, K, Kd, b
 
 
-@njit(cache=True)
 def first_order(g, p):
     """A0, A1, B of y' = A0 y + A1 y(t - tau) + B u, y = [q, q'] (A1 includes g)."""
     Lf = p[0]
@@ -677,7 +674,6 @@ def rhs(y, yd, u, g, p, out):
     return out
 
 
-@njit(cache=True)
 def output_matrix(p):
     """Output k is d^ORDER[k]/dt^ORDER[k] of (row k of this matrix) . q."""
     Lf = p[0]
@@ -701,7 +697,6 @@ def output_matrix(p):
     return O
 
 
-@njit(cache=True)
 def transfer_coeffs(p):
     """Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q)."""
     Lf = p[0]
@@ -814,7 +809,6 @@ def ratio(n, d):
     return n / d
 
 
-@njit(cache=True)
 def transfer(s, g, tau, p, out):
     """Write every output's transfer function to the excitation at complex s into out (complex).
 
@@ -822,6 +816,12 @@ def transfer(s, g, tau, p, out):
     """
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
+    return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)
+
+
+@njit(cache=True)
+def transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out):
+    """``transfer`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
     E = g * cmath.exp(-s * tau)
     D = polyval(P, s) + E * polyval(Q, s)
     for k in range(NP.shape[0]):
@@ -829,7 +829,6 @@ def transfer(s, g, tau, p, out):
     return out
 
 
-@njit(cache=True)
 def frf(w, g, tau, p):
     """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex array.
 
@@ -837,6 +836,12 @@ def frf(w, g, tau, p):
     """
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
+    return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)
+
+
+@njit(cache=True)
+def frf_from_coeffs(w, g, tau, P, Q, NP, NQ):
+    """``frf`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
     H = np.empty((NP.shape[0], w.shape[0]), dtype=np.complex128)
     for j in range(w.shape[0]):
         s = 1j * w[j]

@@ -42,7 +42,6 @@ P_PRETTY = ('1', '2*wn*zeta', '  2\nwn ')
 Q_PRETTY = ('1',)
 
 
-@njit(cache=True)
 def char_coeffs(p):
     """Coefficients of P(s) and Q(s), highest degree first: det A = P + g e^{-s tau} Q."""
     zeta = p[0]
@@ -134,7 +133,6 @@ def crossing_coeffs(g, p):
     return c
 
 
-@njit(cache=True)
 def matrices(p):
     """M, C, K, Kd and b of M q'' + C q' + K q + g Kd q(t - tau) = b u."""
     zeta = p[0]
@@ -152,7 +150,6 @@ def matrices(p):
     return M, C, K, Kd, b
 
 
-@njit(cache=True)
 def first_order(g, p):
     """A0, A1, B of y' = A0 y + A1 y(t - tau) + B u, y = [q, q'] (A1 includes g)."""
     zeta = p[0]
@@ -179,7 +176,6 @@ def rhs(y, yd, u, g, p, out):
     return out
 
 
-@njit(cache=True)
 def output_matrix(p):
     """Output k is d^ORDER[k]/dt^ORDER[k] of (row k of this matrix) . q."""
     zeta = p[0]
@@ -190,7 +186,6 @@ def output_matrix(p):
     return O
 
 
-@njit(cache=True)
 def transfer_coeffs(p):
     """Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q)."""
     zeta = p[0]
@@ -219,7 +214,6 @@ def ratio(n, d):
     return n / d
 
 
-@njit(cache=True)
 def transfer(s, g, tau, p, out):
     """Write every output's transfer function to the excitation at complex s into out (complex).
 
@@ -227,6 +221,12 @@ def transfer(s, g, tau, p, out):
     """
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
+    return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)
+
+
+@njit(cache=True)
+def transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out):
+    """``transfer`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
     E = g * cmath.exp(-s * tau)
     D = polyval(P, s) + E * polyval(Q, s)
     for k in range(NP.shape[0]):
@@ -234,7 +234,6 @@ def transfer(s, g, tau, p, out):
     return out
 
 
-@njit(cache=True)
 def frf(w, g, tau, p):
     """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex array.
 
@@ -242,6 +241,12 @@ def frf(w, g, tau, p):
     """
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
+    return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)
+
+
+@njit(cache=True)
+def frf_from_coeffs(w, g, tau, P, Q, NP, NQ):
+    """``frf`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
     H = np.empty((NP.shape[0], w.shape[0]), dtype=np.complex128)
     for j in range(w.shape[0]):
         s = 1j * w[j]

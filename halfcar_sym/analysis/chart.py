@@ -127,27 +127,44 @@ def _fill_column(n0, taus, changes, delays, row):
 
 
 @njit(cache=True)
-def _chart_block(P, Q, gains, delays, tau_max, alpha, counts, n0, starts, ev_t, ev_w, ev_c, n_ev):
-    """Counts and events of a block of gain columns; delays ascending.  Returns the event buffers and their fill."""
+def _chart_block(P, Q, gains, delays, tau_max, counts, n0, starts, ev_t, ev_w, ev_c, n_ev):
+    """Counts and events of a block of gain columns (margin 0); delays ascending.  Returns the event buffers, fill."""
     pp, qq = crossing_polynomials(P, Q)
     for i in range(gains.shape[0]):
-        if alpha == 0.0:
-            base, taus, ws, chs = column_events_pq(P, Q, pp, qq, gains[i], tau_max)
-        else:
-            base, taus, ws, chs = margin_events(P, Q, gains[i], alpha, tau_max)
-        n0[i] = base
-        _fill_column(base, taus, chs, delays, counts[i])
-        m = taus.shape[0]
-        if n_ev + m > ev_t.shape[0]:
-            size = max(2 * ev_t.shape[0], n_ev + m)
-            new_t, new_w, new_c = np.empty(size), np.empty(size), np.empty(size, dtype=np.int64)
-            for k in range(n_ev):  # element copies: slice assignment compiles numba's string formatting
-                new_t[k], new_w[k], new_c[k] = ev_t[k], ev_w[k], ev_c[k]
-            ev_t, ev_w, ev_c = new_t, new_w, new_c
-        for k in range(m):
-            ev_t[n_ev + k], ev_w[n_ev + k], ev_c[n_ev + k] = taus[k], ws[k], chs[k]
-        n_ev += m
-        starts[i + 1] = n_ev
+        base, taus, ws, chs = column_events_pq(P, Q, pp, qq, gains[i], tau_max)
+        ev_t, ev_w, ev_c, n_ev = _store_column(
+            i, base, taus, ws, chs, delays, counts, n0, starts, ev_t, ev_w, ev_c, n_ev
+        )
+    return ev_t, ev_w, ev_c, n_ev
+
+
+@njit(cache=True)
+def _chart_block_margin(P, Q, gains, delays, tau_max, alpha, counts, n0, starts, ev_t, ev_w, ev_c, n_ev):
+    """``_chart_block`` with a margin ``alpha > 0`` (a separate kernel: a margin-0 chart never compiles this path)."""
+    for i in range(gains.shape[0]):
+        base, taus, ws, chs = margin_events(P, Q, gains[i], alpha, tau_max)
+        ev_t, ev_w, ev_c, n_ev = _store_column(
+            i, base, taus, ws, chs, delays, counts, n0, starts, ev_t, ev_w, ev_c, n_ev
+        )
+    return ev_t, ev_w, ev_c, n_ev
+
+
+@njit(cache=True)
+def _store_column(i, base, taus, ws, chs, delays, counts, n0, starts, ev_t, ev_w, ev_c, n_ev):
+    """Column ``i``'s counts from its events, and the events appended to the buffers (grown when full)."""
+    n0[i] = base
+    _fill_column(base, taus, chs, delays, counts[i])
+    m = taus.shape[0]
+    if n_ev + m > ev_t.shape[0]:
+        size = max(2 * ev_t.shape[0], n_ev + m)
+        new_t, new_w, new_c = np.empty(size), np.empty(size), np.empty(size, dtype=np.int64)
+        for k in range(n_ev):  # element copies: slice assignment compiles numba's string formatting
+            new_t[k], new_w[k], new_c[k] = ev_t[k], ev_w[k], ev_c[k]
+        ev_t, ev_w, ev_c = new_t, new_w, new_c
+    for k in range(m):
+        ev_t[n_ev + k], ev_w[n_ev + k], ev_c[n_ev + k] = taus[k], ws[k], chs[k]
+    n_ev += m
+    starts[i + 1] = n_ev
     return ev_t, ev_w, ev_c, n_ev
 
 
@@ -227,10 +244,12 @@ def chart(
     n_ev = 0
     for a in range(0, gains.size, BLOCK):
         b = min(a + BLOCK, gains.size)
-        ev_t, ev_w, ev_c, n_ev = _chart_block(
-            P, Q, gains[a:b], sorted_delays, tau_max, float(margin), counts_sorted[a:b], n0[a:b], starts[a : b + 1],
-            ev_t, ev_w, ev_c, n_ev,
-        )
+        block = (gains[a:b], sorted_delays, tau_max)
+        buffers = (counts_sorted[a:b], n0[a:b], starts[a : b + 1], ev_t, ev_w, ev_c, n_ev)
+        if margin == 0.0:
+            ev_t, ev_w, ev_c, n_ev = _chart_block(P, Q, *block, *buffers)
+        else:
+            ev_t, ev_w, ev_c, n_ev = _chart_block_margin(P, Q, *block, float(margin), *buffers)
         if progress is not None:
             progress(b)
     if np.all(order == np.arange(delays.size)):

@@ -109,6 +109,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             [_array_fill("P", ch.P) + _array_fill("Q", ch.Q)],
             before=[f"P = np.zeros({nP})", f"Q = np.zeros({nQ})"],
             after=["return P, Q"],
+            jit=False,
         ),
         Kernel(
             "char_det",
@@ -161,6 +162,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             ],
             before=[f"{m} = np.zeros(({n}, {n}))" for m in ("M", "C", "K", "Kd")] + [f"b = np.zeros({n})"],
             after=["return M, C, K, Kd, b"],
+            jit=False,
         ),
         Kernel(
             "first_order",
@@ -170,6 +172,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             before=[f"A0 = np.zeros(({2 * n}, {2 * n}))", f"A1 = np.zeros(({2 * n}, {2 * n}))"]
             + [f"B = np.zeros({2 * n})"],
             after=["return A0, A1, B"],
+            jit=False,
         ),
         Kernel(
             "rhs",
@@ -185,6 +188,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             [_matrix_fill("O", ls.outputs)],
             before=[f"O = np.zeros(({n_out}, {n}))"],
             after=["return O"],
+            jit=False,
         ),
         Kernel(
             "transfer_coeffs",
@@ -196,6 +200,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             ],
             before=[f"NP = np.zeros(({n_out}, {n_num}))", f"NQ = np.zeros(({n_out}, {n_num}))"],
             after=["return NP, NQ"],
+            jit=False,
         ),
     ]
 
@@ -218,7 +223,6 @@ def ratio(n, d):
     return n / d
 
 
-@njit(cache=True)
 def transfer(s, g, tau, p, out):
     """Write every output's transfer function to the excitation at complex s into out (complex).
 
@@ -226,6 +230,12 @@ def transfer(s, g, tau, p, out):
     """
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
+    return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)
+
+
+@njit(cache=True)
+def transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out):
+    """``transfer`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
     E = g * cmath.exp(-s * tau)
     D = polyval(P, s) + E * polyval(Q, s)
     for k in range(NP.shape[0]):
@@ -233,7 +243,6 @@ def transfer(s, g, tau, p, out):
     return out
 
 
-@njit(cache=True)
 def frf(w, g, tau, p):
     """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex array.
 
@@ -241,6 +250,12 @@ def frf(w, g, tau, p):
     """
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
+    return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)
+
+
+@njit(cache=True)
+def frf_from_coeffs(w, g, tau, P, Q, NP, NQ):
+    """``frf`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
     H = np.empty((NP.shape[0], w.shape[0]), dtype=np.complex128)
     for j in range(w.shape[0]):
         s = 1j * w[j]
