@@ -19,21 +19,25 @@ import tempfile
 from pathlib import Path
 
 
+def run_module(name: str, root: Path) -> int:
+    """Run ``bench.<name>.main()`` from the project at ``root`` in a fresh interpreter and empty folder; exit code."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (str(root), os.environ.get("PYTHONPATH")))))
+    code = f"import bench.{name} as b; b.main()"
+    with tempfile.TemporaryDirectory(prefix="halfcar-bench-") as cwd:
+        return subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env).returncode
+
+
 def main(argv: list[str]) -> int:
     """Run the selected benchmark modules; non-zero if one of them failed."""
     here = Path(__file__).parent
     names = sorted(m.name for m in pkgutil.iter_modules([str(here)]) if m.name.startswith("bench_"))
     if argv:
         names = [n for n in names if any(a in n for a in argv)]
-    root = str(here.parent)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (root, os.environ.get("PYTHONPATH")))))
     failed = []
     for name in names:
         print(f"== {name}", flush=True)
-        code = f"import bench.{name} as b; b.main()"
-        with tempfile.TemporaryDirectory(prefix="halfcar-bench-") as cwd:
-            if subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env).returncode != 0:
-                failed.append(name)
+        if run_module(name, here.parent) != 0:
+            failed.append(name)
         print(flush=True)
     if failed:
         print(f"failed: {', '.join(failed)}", file=sys.stderr)

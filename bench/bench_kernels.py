@@ -1,12 +1,6 @@
-"""Characteristic-determinant speed against SymPy ``lambdify``, and numba cache cold/warm CLI times."""
+"""Characteristic-determinant speed against SymPy ``lambdify`` (cold and warm start: ``bench_startup``)."""
 
 from __future__ import annotations
-
-import os
-import subprocess
-import sys
-import tempfile
-import time
 
 import numpy as np
 import sympy as sp
@@ -40,18 +34,6 @@ def _lambdified():
     return sp.lambdify(args, det, modules="numpy")
 
 
-def _cli_times() -> tuple[float, float, int]:
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_DEBUG_CACHE="1")
-        cmd = [sys.executable, "-m", "halfcar_sym.cli", "coefficients", "--json"]
-        out = []
-        for _ in range(2):
-            t0 = time.perf_counter()
-            res = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
-            out.append((time.perf_counter() - t0, res.stdout.count("data saved")))
-    return out[0][0], out[1][0], out[1][1]
-
-
 def main() -> None:
     """Print throughput and ratios, measured side by side."""
     p = MODEL.defaults
@@ -81,7 +63,3 @@ def main() -> None:
     ref = lam(pts, g, tau, *pars)
     got = np.array([char_det(complex(x), g, tau, p) for x in pts])
     print(f"  max relative difference kernel vs lambdify: {np.max(np.abs(got - ref) / np.abs(ref)):.1e}")
-
-    cold, warm, saved = _cli_times()
-    print(f"`halfcar coefficients --json`: cold numba cache {cold:.2f} s, warm {warm:.2f} s "
-          f"(warm run saved {saved} new cache entries: {'no recompilation' if saved == 0 else 'RECOMPILED'})")

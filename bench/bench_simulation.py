@@ -9,9 +9,6 @@ same construction the tests use.  jitcdde integrates the same system, with
 from __future__ import annotations
 
 import contextlib
-import os
-import subprocess
-import sys
 import tempfile
 import time
 
@@ -30,25 +27,6 @@ TARGET = 1e-8
 
 def _rel(rms: np.ndarray, ref: np.ndarray) -> float:
     return float(np.max(np.abs(rms / ref - 1.0)))
-
-
-def _cold_warm() -> tuple[float, float, int]:
-    """First ``simulate`` call in a fresh process: empty numba cache, then with the cache it left."""
-    code = (
-        "import time; t0 = time.perf_counter()\n"
-        "from halfcar_sym import load_model\n"
-        "from halfcar_sym.analysis.simulate import simulate\n"
-        "m = load_model('halfcar'); p = m.parameters()\n"
-        "t1 = time.perf_counter(); simulate(m, p, -155000.0, 0.02); print(time.perf_counter() - t1)\n"
-    )
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_DEBUG_CACHE="1")
-        out = []
-        for _ in range(2):
-            res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
-            lines = res.stdout.strip().splitlines()
-            out.append((float(lines[-1]), res.stdout.count("data saved")))
-    return out[0][0], out[1][0], out[1][1]
 
 
 def _jitcdde_setup(A0, A1, B, Cy, Cd, tau):
@@ -156,9 +134,6 @@ def main() -> None:
               f"with the end state only (C compile {compile_time:.1f} s, not timed); RMS error {err_jit:.1e}")
         print(f"  ours {best * 1e3:.2f} ms: {t_jit / best:.0f}x faster than jitcdde at 1 kHz (target >= 10x) "
               f"[{verdict}], {t_jit_end / best:.0f}x faster than its end-state-only run")
-    cold, cached, saved = _cold_warm()
-    print(f"  numba, first simulate() in a fresh process: empty cache {cold:.2f} s (compile), from the cache "
-          f"{cached * 1e3:.0f} ms ({'no recompilation' if saved == 0 else f'RECOMPILED {saved} entries'})")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ under 20 s in all from an empty cache.  Medians of ``REPEAT`` cold/warm pairs.
 from __future__ import annotations
 
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -38,51 +39,61 @@ DEFAULT_TARGET = 4.0
 DEMO_TARGET = 20.0
 
 
-def run_once(args: list[str], cache: str) -> tuple[float, int]:
-    """Wall time (s) of one ``halfcar ARGS`` in a fresh working directory, and the cache entries it saved."""
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run_once(args: list[str], cache: str) -> tuple[float, float, int]:
+    """Wall and CPU time (s) of one ``halfcar ARGS`` in a fresh working directory, and the cache entries it saved."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_DEBUG_CACHE="1", MPLBACKEND="Agg")
     with tempfile.TemporaryDirectory(prefix="halfcar-startup-") as cwd:
-        t0 = time.perf_counter()
+        cpu0, t0 = _children_cpu(), time.perf_counter()
         res = subprocess.run([sys.executable, "-m", "halfcar_sym.cli", *args], cwd=cwd, env=env,
                              capture_output=True, text=True)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, _children_cpu() - cpu0
     if res.returncode != 0:
         tail = (res.stderr.strip().splitlines() or ["(no message)"])[-1]
         raise RuntimeError(f"halfcar {' '.join(args)} exited {res.returncode}: {tail}")
-    return wall, (res.stdout + res.stderr).count("data saved")
+    return wall, cpu, (res.stdout + res.stderr).count("data saved")
 
 
-def cold_warm(args: list[str]) -> tuple[float, float, int, int]:
-    """(cold s, warm s, entries compiled cold, entries compiled warm) of one pair on a new empty cache."""
+def cold_warm(args: list[str]) -> dict[str, float]:
+    """Wall and CPU s, cold and warm, and the cache entries each saved, of one pair on a new empty cache."""
     with tempfile.TemporaryDirectory(prefix="halfcar-numba-") as cache:
-        cold, saved_cold = run_once(args, cache)
-        warm, saved_warm = run_once(args, cache)
-    return cold, warm, saved_cold, saved_warm
+        cold, cold_cpu, saved_cold = run_once(args, cache)
+        warm, warm_cpu, saved_warm = run_once(args, cache)
+    return {"cold": cold, "warm": warm, "diff": cold - warm, "cold_cpu": cold_cpu, "warm_cpu": warm_cpu,
+            "diff_cpu": cold_cpu - warm_cpu, "saved_cold": saved_cold, "saved_warm": saved_warm}
 
 
 def main() -> None:
-    """Print cold, warm, their difference and its target for every command."""
+    """Print cold, warm, their difference and its target for every command (wall clock; CPU beside)."""
     print(f"each command at its default arguments, fresh process; median of {REPEAT} cold/warm pairs "
-          f"(cold: empty numba cache)")
-    print(f"  {'command':30s} {'cold':>8s} {'warm':>8s} {'cold-warm':>10s} {'target':>8s}  compiled")
-    rows = {}
+          f"(cold: empty numba cache); wall clock, CPU seconds (all processes) in brackets; "
+          f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores at the start")
+    print(f"  {'command':30s} {'cold':>16s} {'warm':>16s} {'cold - warm':>16s} {'target':>8s}  compiled")
+    rows: dict[str, list[dict[str, float]]] = {}
     for _ in range(REPEAT):  # pairs interleaved over the commands, so a burst of load spreads over all
         for label, args in COMMANDS:
             rows.setdefault(label, []).append(cold_warm(args))
+
+    def med(label: str, key: str) -> float:
+        return statistics.median(p[key] for p in rows[label])
+
     for label, _ in COMMANDS:
-        pairs = rows[label]
-        cold = statistics.median(p[0] for p in pairs)
-        warm = statistics.median(p[1] for p in pairs)
-        diff = statistics.median(p[0] - p[1] for p in pairs)
+        cells = [f"{med(label, k):6.2f} s ({med(label, k + '_cpu'):5.2f})" for k in ("cold", "warm", "diff")]
         target = TARGET.get(label, DEFAULT_TARGET)
-        recompiled = max(p[3] for p in pairs)
-        note = f"{pairs[0][2]} kernels" + ("" if recompiled == 0 else f"; RECOMPILED {recompiled} when warm")
-        verdict = "OK" if diff < target else "MISSED"
-        print(f"  {label:30s} {cold:7.2f}s {warm:7.2f}s {diff:9.2f}s {'< ' + format(target, 'g') + ' s':>8s}  "
-              f"{note} [{verdict}]")
-    demo = statistics.median(p[0] for p in rows["reproduce"])
-    print(f"  `make demo` from an empty cache (reproduce, cold): {demo:.2f} s (target < {DEMO_TARGET:g} s) "
-          f"[{'OK' if demo < DEMO_TARGET else 'MISSED'}]")
+        recompiled = max(p["saved_warm"] for p in rows[label])
+        note = f"{rows[label][0]['saved_cold']:.0f} kernels"
+        note += "" if recompiled == 0 else f"; RECOMPILED {recompiled:.0f} when warm"
+        verdict = "OK" if med(label, "diff") < target else "MISSED"
+        print(f"  {label:30s} {cells[0]:>16s} {cells[1]:>16s} {cells[2]:>16s} {'< ' + format(target, 'g') + ' s':>8s}"
+              f"  {note} [{verdict}]")
+    demo = med("reproduce", "cold")
+    print(f"  `make demo` from an empty cache (reproduce, cold): {demo:.2f} s, CPU {med('reproduce', 'cold_cpu'):.2f} s"
+          f" (target < {DEMO_TARGET:g} s) [{'OK' if demo < DEMO_TARGET else 'MISSED'}]")
+    print(f"  load average at the end {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

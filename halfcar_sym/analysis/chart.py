@@ -21,13 +21,12 @@ import numpy as np
 from numba import njit
 
 from halfcar_sym.analysis.crossing import (
-    column_events,
     column_events_pq,
     count_at,
     crossing_polynomials,
     delay_independent_bound,
 )
-from halfcar_sym.analysis.margin import count_from_events, margin_count_at, margin_events
+from halfcar_sym.analysis.margin import count_from_events, margin_events
 from halfcar_sym.errors import InputError, ModelError
 
 #: Gain columns per compiled call between progress updates.
@@ -54,7 +53,10 @@ def unstable_count(model, p: np.ndarray, g: float, tau: float, margin: float = 0
     P, Q = _pq(model, p)
     if margin == 0.0:
         return int(count_at(P, Q, float(g), float(tau)))
-    return int(margin_count_at(P, Q, float(g), float(margin), float(tau)))
+    # margin_events then count_from_events, as margin_count_at does, from Python: the kernels a margin chart
+    # compiles anyway serve, and margin_count_at (a second entry point to the same code) is never compiled.
+    n0, taus, _, changes = margin_events(P, Q, float(g), float(margin), float(tau))
+    return int(count_from_events(n0, taus, changes, float(tau)))
 
 
 def is_stable(model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> bool:
@@ -63,8 +65,9 @@ def is_stable(model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -
 
 
 def _events(P, Q, g: float, tau_max: float, margin: float):
-    if margin == 0.0:
-        return column_events(P, Q, g, tau_max)
+    if margin == 0.0:  # column_events, composed here from the kernels the chart compiles
+        pp, qq = crossing_polynomials(P, Q)
+        return column_events_pq(P, Q, pp, qq, g, tau_max)
     return margin_events(P, Q, g, margin, tau_max)
 
 
