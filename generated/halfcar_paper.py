@@ -54,18 +54,18 @@ Q_PRETTY = ('Ic*mc', '                    2            2       \nIc*csf + Ic*csr
 
 def char_coeffs(p):
     """Coefficients of P(s) and Q(s), highest degree first: det A = P + g e^{-s tau} Q."""
-    Lf = p[0]
-    Lr = p[1]
-    Le = p[2]
-    mc = p[3]
-    Ic = p[4]
-    me = p[5]
-    ke = p[6]
-    ksf = p[7]
-    ksr = p[8]
-    ce = p[9]
-    csf = p[10]
-    csr = p[11]
+    Lf = float(p[0])
+    Lr = float(p[1])
+    Le = float(p[2])
+    mc = float(p[3])
+    Ic = float(p[4])
+    me = float(p[5])
+    ke = float(p[6])
+    ksf = float(p[7])
+    ksr = float(p[8])
+    ce = float(p[9])
+    csf = float(p[10])
+    csr = float(p[11])
     P = np.zeros(7)
     Q = np.zeros(5)
     x0 = Ic*mc
@@ -518,18 +518,18 @@ def crossing_coeffs(g, p):
 
 def matrices(p):
     """M, C, K, Kd and b of M q'' + C q' + K q + g Kd q(t - tau) = b u."""
-    Lf = p[0]
-    Lr = p[1]
-    Le = p[2]
-    mc = p[3]
-    Ic = p[4]
-    me = p[5]
-    ke = p[6]
-    ksf = p[7]
-    ksr = p[8]
-    ce = p[9]
-    csf = p[10]
-    csr = p[11]
+    Lf = float(p[0])
+    Lr = float(p[1])
+    Le = float(p[2])
+    mc = float(p[3])
+    Ic = float(p[4])
+    me = float(p[5])
+    ke = float(p[6])
+    ksf = float(p[7])
+    ksr = float(p[8])
+    ce = float(p[9])
+    csf = float(p[10])
+    csr = float(p[11])
     M = np.zeros((3, 3))
     C = np.zeros((3, 3))
     K = np.zeros((3, 3))
@@ -577,18 +577,18 @@ def matrices(p):
 
 def first_order(g, p):
     """A0, A1, B of y' = A0 y + A1 y(t - tau) + B u, y = [q, q'] (A1 includes g)."""
-    Lf = p[0]
-    Lr = p[1]
-    Le = p[2]
-    mc = p[3]
-    Ic = p[4]
-    me = p[5]
-    ke = p[6]
-    ksf = p[7]
-    ksr = p[8]
-    ce = p[9]
-    csf = p[10]
-    csr = p[11]
+    Lf = float(p[0])
+    Lr = float(p[1])
+    Le = float(p[2])
+    mc = float(p[3])
+    Ic = float(p[4])
+    me = float(p[5])
+    ke = float(p[6])
+    ksf = float(p[7])
+    ksr = float(p[8])
+    ce = float(p[9])
+    csf = float(p[10])
+    csr = float(p[11])
     A0 = np.zeros((6, 6))
     A1 = np.zeros((6, 6))
     B = np.zeros(6)
@@ -676,18 +676,18 @@ def rhs(y, yd, u, g, p, out):
 
 def output_matrix(p):
     """Output k is d^ORDER[k]/dt^ORDER[k] of (row k of this matrix) . q."""
-    Lf = p[0]
-    Lr = p[1]
-    Le = p[2]
-    mc = p[3]
-    Ic = p[4]
-    me = p[5]
-    ke = p[6]
-    ksf = p[7]
-    ksr = p[8]
-    ce = p[9]
-    csf = p[10]
-    csr = p[11]
+    Lf = float(p[0])
+    Lr = float(p[1])
+    Le = float(p[2])
+    mc = float(p[3])
+    Ic = float(p[4])
+    me = float(p[5])
+    ke = float(p[6])
+    ksf = float(p[7])
+    ksr = float(p[8])
+    ce = float(p[9])
+    csf = float(p[10])
+    csr = float(p[11])
     O = np.zeros((5, 3))
     O[0, 1] = 1.0
     O[1, 2] = 1.0
@@ -699,18 +699,18 @@ def output_matrix(p):
 
 def transfer_coeffs(p):
     """Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q)."""
-    Lf = p[0]
-    Lr = p[1]
-    Le = p[2]
-    mc = p[3]
-    Ic = p[4]
-    me = p[5]
-    ke = p[6]
-    ksf = p[7]
-    ksr = p[8]
-    ce = p[9]
-    csf = p[10]
-    csr = p[11]
+    Lf = float(p[0])
+    Lr = float(p[1])
+    Le = float(p[2])
+    mc = float(p[3])
+    Ic = float(p[4])
+    me = float(p[5])
+    ke = float(p[6])
+    ksf = float(p[7])
+    ksr = float(p[8])
+    ce = float(p[9])
+    csf = float(p[10])
+    csr = float(p[11])
     NP = np.zeros((5, 6))
     NQ = np.zeros((5, 6))
     x0 = Ic*ce

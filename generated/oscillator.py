@@ -44,8 +44,8 @@ Q_PRETTY = ('1',)
 
 def char_coeffs(p):
     """Coefficients of P(s) and Q(s), highest degree first: det A = P + g e^{-s tau} Q."""
-    zeta = p[0]
-    wn = p[1]
+    zeta = float(p[0])
+    wn = float(p[1])
     P = np.zeros(3)
     Q = np.zeros(1)
     P[0] = 1.0
@@ -135,8 +135,8 @@ def crossing_coeffs(g, p):
 
 def matrices(p):
     """M, C, K, Kd and b of M q'' + C q' + K q + g Kd q(t - tau) = b u."""
-    zeta = p[0]
-    wn = p[1]
+    zeta = float(p[0])
+    wn = float(p[1])
     M = np.zeros((1, 1))
     C = np.zeros((1, 1))
     K = np.zeros((1, 1))
@@ -152,8 +152,8 @@ def matrices(p):
 
 def first_order(g, p):
     """A0, A1, B of y' = A0 y + A1 y(t - tau) + B u, y = [q, q'] (A1 includes g)."""
-    zeta = p[0]
-    wn = p[1]
+    zeta = float(p[0])
+    wn = float(p[1])
     A0 = np.zeros((2, 2))
     A1 = np.zeros((2, 2))
     B = np.zeros(2)
@@ -178,8 +178,8 @@ def rhs(y, yd, u, g, p, out):
 
 def output_matrix(p):
     """Output k is d^ORDER[k]/dt^ORDER[k] of (row k of this matrix) . q."""
-    zeta = p[0]
-    wn = p[1]
+    zeta = float(p[0])
+    wn = float(p[1])
     O = np.zeros((2, 1))
     O[0, 0] = 1.0
     O[1, 0] = 1.0
@@ -188,8 +188,8 @@ def output_matrix(p):
 
 def transfer_coeffs(p):
     """Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q)."""
-    zeta = p[0]
-    wn = p[1]
+    zeta = float(p[0])
+    wn = float(p[1])
     NP = np.zeros((2, 3))
     NQ = np.zeros((2, 3))
     NP[0, 2] = 1.0

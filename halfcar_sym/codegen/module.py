@@ -313,7 +313,7 @@ def render(model: Model, source: str) -> str:
     ch = characteristic(ls)
     fo = first_order(ls)
     names = _parameter_names(model)
-    unpack = [f"{name} = p[{i}]" for i, name in enumerate(names.values()) if name != f"p[{i}]"]
+    params = [(i, name) for i, name in enumerate(names.values()) if name != f"p[{i}]"]
     n2 = 2 * len(model.coordinates)
     names.update({sp.Symbol(f"_y{i}"): f"y[{i}]" for i in range(n2)})
     names.update({sp.Symbol(f"_yd{i}"): f"yd[{i}]" for i in range(n2)})
@@ -337,7 +337,7 @@ def render(model: Model, source: str) -> str:
     )
     kernels = _kernels(ls, ch, fo)
     for k in kernels:
-        if "p" in k.args:
-            k.before = unpack + k.before
+        if "p" in k.args:  # plain-Python kernels compute on Python floats (several times faster than numpy scalars)
+            k.before = [f"{name} = p[{i}]" if k.jit else f"{name} = float(p[{i}])" for i, name in params] + k.before
     body = "\n\n".join(k.render(printer) for k in kernels)
     return header + _metadata(model, ls, ch) + "\n\n" + body + "\n" + _TEMPLATE_KERNELS
