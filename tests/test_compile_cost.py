@@ -81,8 +81,8 @@ def test_run_once_kernels_are_plain_python(name: str) -> None:
 
 
 def test_parameter_names_fall_back_to_array_reads_on_a_clash() -> None:
-    """A parameter named like a kernel's own local (``s``, ``x3``, ``P0``) or a keyword stays ``p[i]``."""
-    names = ["Lf", "s", "x3", "P0", "lambda_", "Kd"]
+    """A parameter named like a kernel's own local (``s``, ``x3``, ``P0``) or a name it calls stays ``p[i]``."""
+    names = ["Lf", "s", "x3", "P0", "lambda_", "Kd", "float"]
     model = SimpleNamespace(parameters=[SimpleNamespace(symbol=sp.Symbol(n)) for n in names])
     got = list(_parameter_names(model).values())
-    assert got == ["Lf", "p[1]", "p[2]", "p[3]", "lambda_", "p[5]"]
+    assert got == ["Lf", "p[1]", "p[2]", "p[3]", "lambda_", "p[5]", "p[6]"]
