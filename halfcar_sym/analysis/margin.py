@@ -115,7 +115,7 @@ def margin_events(P, Q, g, alpha, tau_max):
     buf_t = np.empty(16)
     buf_w = np.empty(16)
     buf_c = np.empty(16, dtype=np.int64)
-    n = 0
+    n = np.int64(0)  # not the literal 0: one compiled _push, not two
     if g == 0.0 or tau_max <= 0.0:
         return n0, buf_t[:0], buf_w[:0], buf_c[:0]
     # real root through s = -alpha
