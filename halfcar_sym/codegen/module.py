@@ -9,6 +9,9 @@ reproducible byte for byte.
 
 from __future__ import annotations
 
+import keyword
+import re
+
 import sympy as sp
 
 from halfcar_sym.codegen.kernel import Kernel
@@ -53,6 +56,31 @@ def _pad(coeffs: list[sp.Expr], n: int) -> list[sp.Expr]:
     return [sp.Integer(0)] * (n - len(coeffs)) + list(coeffs)
 
 
+#: Names a kernel uses for itself (arguments, results, modules); a parameter so named stays ``p[i]``.
+_KERNEL_NAMES = frozenset(
+    "p s g tau w y yd u out E D dD P Q c M C K Kd b A0 A1 B O NP NQ PR PI QR QI F1 F2 cmath np njit float".split()
+)
+
+
+def _parameter_names(model: Model) -> dict[sp.Symbol, str]:
+    """How each parameter appears in a kernel body: its own name, read once from ``p`` at the top.
+
+    Named locals instead of ``p[i]`` in every term keep the bodies legible and
+    cut numba's compile time (one array read per parameter instead of hundreds).
+    """
+    names: dict[sp.Symbol, str] = {}
+    for i, par in enumerate(model.parameters):
+        name = str(par.symbol)
+        clash = (
+            not name.isidentifier()
+            or keyword.iskeyword(name)
+            or name in _KERNEL_NAMES
+            or re.fullmatch(r"[xPQ]\d+", name) is not None
+        )
+        names[par.symbol] = f"p[{i}]" if clash else name
+    return names
+
+
 def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kernel]:
     n = ls.M.shape[0]
     n_out = len(ls.orders)
@@ -81,6 +109,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             [_array_fill("P", ch.P) + _array_fill("Q", ch.Q)],
             before=[f"P = np.zeros({nP})", f"Q = np.zeros({nQ})"],
             after=["return P, Q"],
+            jit=False,
         ),
         Kernel(
             "char_det",
@@ -133,6 +162,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             ],
             before=[f"{m} = np.zeros(({n}, {n}))" for m in ("M", "C", "K", "Kd")] + [f"b = np.zeros({n})"],
             after=["return M, C, K, Kd, b"],
+            jit=False,
         ),
         Kernel(
             "first_order",
@@ -142,6 +172,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             before=[f"A0 = np.zeros(({2 * n}, {2 * n}))", f"A1 = np.zeros(({2 * n}, {2 * n}))"]
             + [f"B = np.zeros({2 * n})"],
             after=["return A0, A1, B"],
+            jit=False,
         ),
         Kernel(
             "rhs",
@@ -157,6 +188,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             [_matrix_fill("O", ls.outputs)],
             before=[f"O = np.zeros(({n_out}, {n}))"],
             after=["return O"],
+            jit=False,
         ),
         Kernel(
             "transfer_coeffs",
@@ -168,6 +200,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             ],
             before=[f"NP = np.zeros(({n_out}, {n_num}))", f"NQ = np.zeros(({n_out}, {n_num}))"],
             after=["return NP, NQ"],
+            jit=False,
         ),
     ]
 
@@ -190,7 +223,6 @@ def ratio(n, d):
     return n / d
 
 
-@njit(cache=True)
 def transfer(s, g, tau, p, out):
     """Write every output's transfer function to the excitation at complex s into out (complex).
 
@@ -198,6 +230,12 @@ def transfer(s, g, tau, p, out):
     """
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
+    return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)
+
+
+@njit(cache=True)
+def transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out):
+    """``transfer`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
     E = g * cmath.exp(-s * tau)
     D = polyval(P, s) + E * polyval(Q, s)
     for k in range(NP.shape[0]):
@@ -205,7 +243,6 @@ def transfer(s, g, tau, p, out):
     return out
 
 
-@njit(cache=True)
 def frf(w, g, tau, p):
     """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex array.
 
@@ -213,6 +250,12 @@ def frf(w, g, tau, p):
     """
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
+    return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)
+
+
+@njit(cache=True)
+def frf_from_coeffs(w, g, tau, P, Q, NP, NQ):
+    """``frf`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
     H = np.empty((NP.shape[0], w.shape[0]), dtype=np.complex128)
     for j in range(w.shape[0]):
         s = 1j * w[j]
@@ -269,7 +312,8 @@ def render(model: Model, source: str) -> str:
     ls = linear_system(model)
     ch = characteristic(ls)
     fo = first_order(ls)
-    names: dict[sp.Symbol, str] = {par.symbol: f"p[{i}]" for i, par in enumerate(model.parameters)}
+    names = _parameter_names(model)
+    params = [(i, name) for i, name in enumerate(names.values()) if name != f"p[{i}]"]
     n2 = 2 * len(model.coordinates)
     names.update({sp.Symbol(f"_y{i}"): f"y[{i}]" for i in range(n2)})
     names.update({sp.Symbol(f"_yd{i}"): f"yd[{i}]" for i in range(n2)})
@@ -291,5 +335,9 @@ def render(model: Model, source: str) -> str:
         "import numpy as np\n"
         "from numba import njit\n\n"
     )
-    body = "\n\n".join(k.render(printer) for k in _kernels(ls, ch, fo))
+    kernels = _kernels(ls, ch, fo)
+    for k in kernels:
+        if "p" in k.args:  # plain-Python kernels compute on Python floats (several times faster than numpy scalars)
+            k.before = [f"{name} = p[{i}]" if k.jit else f"{name} = float(p[{i}])" for i, name in params] + k.before
+    body = "\n\n".join(k.render(printer) for k in kernels)
     return header + _metadata(model, ls, ch) + "\n\n" + body + "\n" + _TEMPLATE_KERNELS

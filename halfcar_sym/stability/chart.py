@@ -242,11 +242,19 @@ def stable_delay_intervals(
 
 
 @njit(cache=True)
+def _copy_rows(dst, src, n):
+    """``dst[:n] = src[:n]`` element by element (slice assignment compiles numba's string formatting)."""
+    for i in range(n):
+        for k in range(src.shape[1]):
+            dst[i, k] = src[i, k]
+
+
+@njit(cache=True)
 def _append(buf, n, values):
     """``buf`` (rows x k, float) with room for one more row, the row written at ``n``."""
     if n >= buf.shape[0]:
         new = np.empty((2 * buf.shape[0] + 16, buf.shape[1]))
-        new[:n] = buf[:n]
+        _copy_rows(new, buf, n)
         buf = new
     for k in range(buf.shape[1]):
         buf[n, k] = values[k]
@@ -272,7 +280,7 @@ def _emit_gap(rows, n_rows, first_t, first_w, counts):
                 best = k
         if n_rows >= rows.shape[0]:
             new = np.empty((2 * rows.shape[0] + 16, 4))
-            new[:n_rows] = rows[:n_rows]
+            _copy_rows(new, rows, n_rows)
             rows = new
         rows[n_rows, 0] = first_t[best]
         rows[n_rows, 1] = first_w[best]
