@@ -164,6 +164,87 @@ def test_generated_modules_import_only_numpy_and_numba():
             assert "@njit(cache=True)" in text
 
 
+def _contract_names_in_docstring() -> list[str]:
+    """Names the numbered items of the contract in ``halfcar_sym.codegen``'s docstring start with, in order."""
+    import re
+
+    import halfcar_sym.codegen as codegen
+
+    return re.findall(r"(?m)^\d+\. ``([A-Za-z_]+)", codegen.__doc__)
+
+
+def test_contract_docstring_lists_exactly_the_checked_names():
+    """The numbered list in the generator's docstring and the tuples the loader checks name the same items, in order."""
+    from halfcar_sym.codegen import KERNELS, METADATA, ORACLES
+
+    listed = _contract_names_in_docstring()
+    assert listed == [n for n, _ in METADATA] + [n for n, _ in KERNELS + ORACLES]
+    assert len(listed) == len(set(listed))
+
+
+def test_shipped_modules_keep_the_contract():
+    """Every generated module passes the loader's check; its kernels return the shapes the contract states."""
+    from halfcar_sym.core.loader import check_module, model_names
+
+    for name in model_names():
+        model = load_model(name)
+        k, p, n, m = model.kernels, model.defaults, model.kernels.N_DOF, len(model.output_names)
+        check_module(k)
+        P, Q = k.char_coeffs(p)
+        assert (P.shape, Q.shape) == ((k.DEGREE_P + 1,), (k.DEGREE_Q + 1,))
+        assert [a.shape for a in k.matrices(p)] == [(n, n)] * 4 + [(n,)]
+        assert [a.shape for a in k.first_order(-1.0, p)] == [(2 * n, 2 * n)] * 2 + [(2 * n,)]
+        assert k.output_matrix(p).shape == (m, n)
+        H = k.frf(np.array([1.0, 2.0, 3.0]), -1.0, 0.01, p)
+        assert H.shape == (m, 3) and H.dtype == np.complex128
+        assert k.crossing_coeffs(-1.0, p).shape == (k.DEGREE_P + 1,)
+
+
+def _broken_module(drop: str = "", **change):
+    import types
+
+    base = load_model("oscillator").kernels
+    module = types.ModuleType("halfcar_sym.generated.broken")
+    module.__dict__.update({k: v for k, v in vars(base).items() if k != drop and not k.startswith("__")})
+    module.__dict__.update(change)
+    return module
+
+
+@pytest.mark.parametrize(
+    ("drop", "change", "needle"),
+    [
+        ("char_det_ds", {}, "has no kernel char_det_ds; regenerate it"),
+        ("crossing_coeffs", {}, "has no kernel crossing_coeffs"),
+        ("GAIN_UNIT", {}, "has no GAIN_UNIT"),
+        ("", {"frf": 3.0}, "has no kernel frf"),
+        ("", {"first_order": lambda p: p}, "kernel first_order takes ('p',), not ('g', 'p')"),
+        ("", {"PARAM_DEFAULTS": (0.05,)}, "PARAM_DEFAULTS has 1 entries for 2 parameters"),
+        ("", {"OUTPUT_ORDERS": (0, 2, 1)}, "OUTPUT_ORDERS has 3 entries for 2 outputs"),
+        ("", {"P_LATEX": ("1",)}, "P_LATEX has 1 entries for 3 P coefficients"),
+        ("", {"N_DOF": "1"}, "N_DOF is a str, not a int"),
+    ],
+)
+def test_module_breaking_the_contract_is_refused(drop, change, needle):
+    from halfcar_sym.core.errors import ModelError
+    from halfcar_sym.core.loader import check_module
+
+    with pytest.raises(ModelError) as err:
+        check_module(_broken_module(drop, **change))
+    message = str(err.value)
+    assert needle in message and "\n" not in message and "halfcar_sym.generated.broken" in message
+
+
+def test_load_model_checks_the_module(monkeypatch):
+    """``load_model`` refuses a module without a kernel (as a stale generated/ would be)."""
+    import halfcar_sym.core.loader as loader
+    from halfcar_sym.core.errors import ModelError
+
+    broken = _broken_module("frf_from_coeffs")
+    monkeypatch.setattr(loader.importlib, "import_module", lambda name: broken)
+    with pytest.raises(ModelError, match="has no kernel frf_from_coeffs"):
+        loader.load_model("oscillator")
+
+
 def test_kernels_agree_with_jit_disabled():
     """The kernels run as plain Python (NUMBA_DISABLE_JIT=1) give the same numbers."""
     code = (

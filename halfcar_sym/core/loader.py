@@ -8,12 +8,14 @@ never know which car they study.
 from __future__ import annotations
 
 import importlib
+import inspect
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import ModuleType
 
 import numpy as np
 
+from halfcar_sym.codegen import KERNELS, METADATA, ORACLES
 from halfcar_sym.core.errors import ModelError
 from halfcar_sym.core.params import ParameterError, build_vector
 from halfcar_sym.core.ranges import check_range
@@ -72,11 +74,55 @@ def model_names() -> tuple[str, ...]:
     return tuple(MODELS)
 
 
+#: Metadata tuples that hold one entry per parameter, per coordinate, per output.
+_PER_PARAMETER = ("PARAM_NAMES", "PARAM_UNITS", "PARAM_DEFAULTS", "PARAM_CONSTRAINTS", "PARAM_DESCRIPTIONS")
+_PER_OUTPUT = ("OUTPUT_NAMES", "OUTPUT_UNITS", "OUTPUT_ORDERS", "OUTPUT_DESCRIPTIONS")
+
+
+def _arguments(fn: object) -> tuple[str, ...] | None:
+    """Argument names of a function or numba dispatcher (its ``py_func``); None if it has none to read."""
+    try:
+        return tuple(inspect.signature(getattr(fn, "py_func", fn)).parameters)
+    except (TypeError, ValueError):
+        return None
+
+
+def check_module(module: ModuleType) -> None:
+    """Refuse a kernel module that breaks the contract of ``halfcar_sym.codegen`` (one-line ``ModelError``)."""
+    where = f"generated module {module.__name__}"
+    for name, kind in METADATA:
+        if not hasattr(module, name):
+            raise ModelError(f"{where} has no {name}; regenerate it (make generate)")
+        value = getattr(module, name)
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            raise ModelError(f"{where}: {name} is a {type(value).__name__}, not a {kind.__name__}")
+    for name, args in KERNELS + ORACLES:
+        fn = getattr(module, name, None)
+        if not callable(fn):
+            raise ModelError(f"{where} has no kernel {name}; regenerate it (make generate)")
+        if _arguments(fn) != args:
+            raise ModelError(f"{where}: kernel {name} takes {_arguments(fn)}, not {args}")
+    m = module
+    sizes = {
+        "parameter": (len(m.PARAM_NAMES), _PER_PARAMETER),
+        "output": (len(m.OUTPUT_NAMES), _PER_OUTPUT),
+        "coordinate": (m.N_DOF, ("COORDINATES", "COORDINATE_UNITS")),
+        "P coefficient": (m.DEGREE_P + 1, ("P_SYMBOLIC", "P_LATEX", "P_PRETTY")),
+        "Q coefficient": (m.DEGREE_Q + 1, ("Q_SYMBOLIC", "Q_LATEX", "Q_PRETTY")),
+    }
+    for what, (n, names) in sizes.items():
+        for name in names:
+            if len(getattr(m, name)) != n:
+                raise ModelError(f"{where}: {name} has {len(getattr(m, name))} entries for {n} {what}s")
+
+
 def load_model(name: str = DEFAULT_MODEL) -> Model:
-    """The generated model called ``name`` (e.g. ``halfcar``, ``halfcar-paper``, ``oscillator``)."""
+    """The generated model called ``name`` (e.g. ``halfcar``, ``halfcar-paper``, ``oscillator``), checked."""
     if name not in MODELS:
         raise ModelError(f"unknown model {name!r} (known: {', '.join(MODELS)})")
-    return Model(name, importlib.import_module(f"halfcar_sym.generated.{MODELS[name]}"))
+    module = importlib.import_module(f"halfcar_sym.generated.{MODELS[name]}")
+    check_module(module)
+    return Model(name, module)
 
 
-__all__ = ["DEFAULT_MODEL", "Model", "ModelError", "ParameterError", "load_model", "model_names"]
+__all__ = ["DEFAULT_MODEL", "Model", "ModelError", "ParameterError", "check_module", "load_model", "model_names"]
