@@ -17,12 +17,17 @@ Parameter array p (float64), in this order:
     p[10] csf    N s/m    default 1500       >= 0  front suspension damping
     p[11] csr    N s/m    default 1500       >= 0  rear suspension damping
 Gain g in N/m, delay tau in s, complex s in 1/s, w in rad/s.
+Shared helpers from halfcar_sym.runtime, version 1 (RUNTIME_VERSION).
 """
 
 import cmath
 
 import numpy as np
 from numba import njit
+
+from halfcar_sym.runtime import frf_from_coeffs, transfer_from_coeffs
+
+RUNTIME_VERSION = 1
 
 MODEL_NAME = 'halfcar'
 DESCRIPTION = '3-DOF half-car at idle (engine, body bounce, pitch), Lagrange derivation'
@@ -812,61 +817,15 @@ def transfer_coeffs(p):
     return NP, NQ
 
 
-@njit(cache=True)
-def polyval(c, x):
-    """Horner evaluation of sum c[k] x^(n-1-k) (coefficients highest first) at real or complex x."""
-    acc = 0.0 * x
-    for k in range(c.shape[0]):
-        acc = acc * x + c[k]
-    return acc
-
-
-@njit(cache=True)
-def ratio(n, d):
-    """n / d for complex values; nan + nan i where d is exactly 0 (a pole), never an error."""
-    if d == 0:
-        return complex(np.nan, np.nan)
-    return n / d
-
-
 def transfer(s, g, tau, p, out):
-    """Write every output's transfer function to the excitation at complex s into out (complex).
-
-    At a root of det A (a pole) the values are nan, not an error.
-    """
+    """Write every output's transfer function to the excitation at complex s into out (complex); nan at a pole."""
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
     return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)
 
 
-@njit(cache=True)
-def transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out):
-    """``transfer`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
-    E = g * cmath.exp(-s * tau)
-    D = polyval(P, s) + E * polyval(Q, s)
-    for k in range(NP.shape[0]):
-        out[k] = ratio(polyval(NP[k], s) + E * polyval(NQ[k], s), D)
-    return out
-
-
 def frf(w, g, tau, p):
-    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex array.
-
-    At a pole on the axis (e.g. s = 0 when g = -P(0)/Q(0)) the values are nan, not an error.
-    """
+    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole on the axis."""
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
     return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)
-
-
-@njit(cache=True)
-def frf_from_coeffs(w, g, tau, P, Q, NP, NQ):
-    """``frf`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
-    H = np.empty((NP.shape[0], w.shape[0]), dtype=np.complex128)
-    for j in range(w.shape[0]):
-        s = 1j * w[j]
-        E = g * cmath.exp(-s * tau)
-        D = polyval(P, s) + E * polyval(Q, s)
-        for k in range(NP.shape[0]):
-            H[k, j] = ratio(polyval(NP[k], s) + E * polyval(NQ[k], s), D)
-    return H

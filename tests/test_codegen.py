@@ -149,14 +149,10 @@ def test_generation_is_deterministic_and_in_sync(tmp_path):
     assert mismatch == [] and errors == [], f"generated/ is out of sync ({mismatch}): run `make generate`"
 
 
-def test_generated_modules_import_only_numpy_and_numba():
+def test_generated_modules_import_only_numpy_numba_and_the_runtime():
     for path in (ROOT / "generated").glob("*.py"):
-        imports = {
-            line.split()[1].split(".")[0]
-            for line in path.read_text().splitlines()
-            if line.startswith(("import ", "from "))
-        }
-        assert imports <= {"cmath", "numpy", "numba"}, (path.name, imports)
+        imports = {line.split()[1] for line in path.read_text().splitlines() if line.startswith(("import ", "from "))}
+        assert imports <= {"cmath", "numpy", "numba", "halfcar_sym.runtime"}, (path.name, imports)
         text = path.read_text()
         assert "Do not edit by hand" in text and "make generate" in text
         assert "/work" not in text

@@ -3,7 +3,7 @@
 The contract of a generated module ``generated/<model>.py``
 ------------------------------------------------------------
 
-A generated module imports cmath, numpy and numba only.
+A generated module imports cmath, numpy, numba and ``halfcar_sym.runtime`` only.
 Throughout, ``p`` is the float64 parameter array in the order of
 ``PARAM_NAMES`` (units ``PARAM_UNITS``), ``g`` the feedback gain in
 ``GAIN_UNIT``, ``tau`` the delay in s, ``s`` a complex Laplace variable in
@@ -39,37 +39,40 @@ Metadata (plain Python constants):
 24. ``Q_LATEX``: tuple of ``dQ + 1`` str.
 25. ``P_PRETTY``: tuple of ``dP + 1`` str, SymPy's ASCII pretty print.
 26. ``Q_PRETTY``: tuple of ``dQ + 1`` str.
+27. ``RUNTIME_VERSION``: int, the ``halfcar_sym.runtime.VERSION`` the module was generated against.
 
 Kernels used by the analyses ("plain": Python, runs once per analysis on
 Python floats; "njit": compiled by numba, ``cache=True``):
 
-27. ``char_coeffs(p) -> (P, Q)`` plain: float64 arrays of ``dP + 1`` and
+28. ``char_coeffs(p) -> (P, Q)`` plain: float64 arrays of ``dP + 1`` and
     ``dQ + 1`` coefficients, highest degree first, det A(s) = P(s) + g e^{-s tau} Q(s).
     Every stability analysis (chart, margin, routh, abscissa, crossing) works on these.
-28. ``char_det_ds(s, g, tau, p) -> (D, dD)`` njit: complex det A(s) and d/ds det A(s)
+29. ``char_det_ds(s, g, tau, p) -> (D, dD)`` njit: complex det A(s) and d/ds det A(s)
     (Newton's method in ``stability.roots`` and ``stability.crossing``).
-29. ``matrices(p) -> (M, C, K, Kd, b)`` plain: float64 (n, n) x 4 and (n,) of
+30. ``matrices(p) -> (M, C, K, Kd, b)`` plain: float64 (n, n) x 4 and (n,) of
     M q'' + C q' + K q + g Kd q(t - tau) = b u.
-30. ``first_order(g, p) -> (A0, A1, B)`` plain: float64 (2n, 2n), (2n, 2n), (2n,) of
+31. ``first_order(g, p) -> (A0, A1, B)`` plain: float64 (2n, 2n), (2n, 2n), (2n,) of
     y' = A0 y + A1 y(t - tau) + B u, y = [q, q'] (``timedomain``, ``stability.roots``).
-31. ``output_matrix(p) -> O`` plain: float64 (m, n), output k = d^ORDER[k]/dt^ORDER[k] (O[k] . q).
-32. ``transfer_coeffs(p) -> (NP, NQ)`` plain: float64 (m, N) numerator coefficients,
+32. ``output_matrix(p) -> O`` plain: float64 (m, n), output k = d^ORDER[k]/dt^ORDER[k] (O[k] . q).
+33. ``transfer_coeffs(p) -> (NP, NQ)`` plain: float64 (m, N) numerator coefficients,
     highest first, of output k's transfer (NP[k] + E NQ[k]) / (P + E Q), E = g e^{-s tau}.
-33. ``frf(w, g, tau, p) -> H`` plain: complex128 (m, len(w)), H[k, j] at s = i w[j]
+34. ``frf(w, g, tau, p) -> H`` plain: complex128 (m, len(w)), H[k, j] at s = i w[j]
     in (output unit) / (excitation unit); nan at a pole, never an error (``response``).
-34. ``frf_from_coeffs(w, g, tau, P, Q, NP, NQ) -> H`` njit: ``frf`` from the coefficient arrays.
+35. ``frf_from_coeffs(w, g, tau, P, Q, NP, NQ) -> H`` njit: ``frf`` from the coefficient arrays
+    (from ``halfcar_sym.runtime``, shared by all models).
 
 Oracles (kernels only the tests call):
 
-35. ``char_det(s, g, tau, p) -> D`` njit: complex det A(s).
-36. ``re_im(w, p) -> (PR, PI, QR, QI)`` njit: floats, P(i w) = PR + i PI, Q(i w) = QR + i QI.
-37. ``cos_sin(g, w, p) -> (F1, F2)`` njit: floats, the paper's eq. (5): on a crossing
+36. ``char_det(s, g, tau, p) -> D`` njit: complex det A(s).
+37. ``re_im(w, p) -> (PR, PI, QR, QI)`` njit: floats, P(i w) = PR + i PI, Q(i w) = QR + i QI.
+38. ``cos_sin(g, w, p) -> (F1, F2)`` njit: floats, the paper's eq. (5): on a crossing
     cos(w tau) = F1 and sin(w tau) = F2.
-38. ``crossing_coeffs(g, p) -> c`` njit: float64 (dP + 1,) coefficients in z = w^2 of
+39. ``crossing_coeffs(g, p) -> c`` njit: float64 (dP + 1,) coefficients in z = w^2 of
     |P(i w)|^2 - g^2 |Q(i w)|^2, highest degree first.
-39. ``rhs(y, yd, u, g, p, out) -> out`` njit: writes y' = A0 y + A1 yd + B u into ``out`` (2n,).
-40. ``transfer(s, g, tau, p, out) -> out`` plain: writes the m complex transfer values at s into ``out``.
-41. ``transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out) -> out`` njit: ``transfer`` from the coefficient arrays.
+40. ``rhs(y, yd, u, g, p, out) -> out`` njit: writes y' = A0 y + A1 yd + B u into ``out`` (2n,).
+41. ``transfer(s, g, tau, p, out) -> out`` plain: writes the m complex transfer values at s into ``out``.
+42. ``transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out) -> out`` njit: ``transfer`` from the
+    coefficient arrays (from ``halfcar_sym.runtime``).
 
 Why oracles: each is the symbolic expansion (SymPy, then common
 subexpressions) of a quantity the analyses compute numerically from
@@ -83,7 +86,7 @@ second, independent route the tests compare it with.  No command compiles them.
 
 from __future__ import annotations
 
-#: Metadata constants of a generated module and the Python type of each (items 1-26 above).
+#: Metadata constants of a generated module and the Python type of each (items 1-27 above).
 METADATA: tuple[tuple[str, type], ...] = (
     ("MODEL_NAME", str),
     ("DESCRIPTION", str),
@@ -111,9 +114,10 @@ METADATA: tuple[tuple[str, type], ...] = (
     ("Q_LATEX", tuple),
     ("P_PRETTY", tuple),
     ("Q_PRETTY", tuple),
+    ("RUNTIME_VERSION", int),
 )
 
-#: Kernels the analyses call: name and arguments (items 27-34 above).
+#: Kernels the analyses call: name and arguments (items 28-35 above).
 KERNELS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("char_coeffs", ("p",)),
     ("char_det_ds", ("s", "g", "tau", "p")),
@@ -125,7 +129,7 @@ KERNELS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("frf_from_coeffs", ("w", "g", "tau", "P", "Q", "NP", "NQ")),
 )
 
-#: Kernels only the tests call, as independent routes to what the analyses compute (items 35-41 above).
+#: Kernels only the tests call, as independent routes to what the analyses compute (items 36-42 above).
 ORACLES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("char_det", ("s", "g", "tau", "p")),
     ("re_im", ("w", "p")),

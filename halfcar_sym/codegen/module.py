@@ -2,7 +2,8 @@
 
 The module describes itself (parameter order, units, defaults, constraints,
 coordinates, outputs, degrees) and holds the numeric kernels every analysis
-uses.  It imports ``cmath``, ``numpy`` and ``numba`` only.  Nothing in it
+uses.  It imports ``cmath``, ``numpy``, ``numba`` and ``halfcar_sym.runtime``
+only (the helpers all models share), and records ``runtime.VERSION``.  Nothing in it
 depends on the date, the machine or library versions, so generation is
 reproducible byte for byte.
 """
@@ -14,6 +15,7 @@ import re
 
 import sympy as sp
 
+from halfcar_sym import runtime
 from halfcar_sym.codegen.kernel import Kernel
 from halfcar_sym.codegen.printer import KernelPrinter
 from halfcar_sym.definitions.base import Model
@@ -205,66 +207,27 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
     ]
 
 
-_TEMPLATE_KERNELS = '''
-@njit(cache=True)
-def polyval(c, x):
-    """Horner evaluation of sum c[k] x^(n-1-k) (coefficients highest first) at real or complex x."""
-    acc = 0.0 * x
-    for k in range(c.shape[0]):
-        acc = acc * x + c[k]
-    return acc
-
-
-@njit(cache=True)
-def ratio(n, d):
-    """n / d for complex values; nan + nan i where d is exactly 0 (a pole), never an error."""
-    if d == 0:
-        return complex(np.nan, np.nan)
-    return n / d
-
-
-def transfer(s, g, tau, p, out):
-    """Write every output's transfer function to the excitation at complex s into out (complex).
-
-    At a root of det A (a pole) the values are nan, not an error.
-    """
-    P, Q = char_coeffs(p)
-    NP, NQ = transfer_coeffs(p)
-    return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)
-
-
-@njit(cache=True)
-def transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out):
-    """``transfer`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
-    E = g * cmath.exp(-s * tau)
-    D = polyval(P, s) + E * polyval(Q, s)
-    for k in range(NP.shape[0]):
-        out[k] = ratio(polyval(NP[k], s) + E * polyval(NQ[k], s), D)
-    return out
-
-
-def frf(w, g, tau, p):
-    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex array.
-
-    At a pole on the axis (e.g. s = 0 when g = -P(0)/Q(0)) the values are nan, not an error.
-    """
-    P, Q = char_coeffs(p)
-    NP, NQ = transfer_coeffs(p)
-    return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)
-
-
-@njit(cache=True)
-def frf_from_coeffs(w, g, tau, P, Q, NP, NQ):
-    """``frf`` from the coefficients of ``char_coeffs`` and ``transfer_coeffs``."""
-    H = np.empty((NP.shape[0], w.shape[0]), dtype=np.complex128)
-    for j in range(w.shape[0]):
-        s = 1j * w[j]
-        E = g * cmath.exp(-s * tau)
-        D = polyval(P, s) + E * polyval(Q, s)
-        for k in range(NP.shape[0]):
-            H[k, j] = ratio(polyval(NP[k], s) + E * polyval(NQ[k], s), D)
-    return H
-'''
+def _wrappers() -> list[Kernel]:
+    """``transfer`` and ``frf``: the model's coefficients handed to ``halfcar_sym.runtime``."""
+    coeffs = ["P, Q = char_coeffs(p)", "NP, NQ = transfer_coeffs(p)"]
+    return [
+        Kernel(
+            "transfer",
+            ("s", "g", "tau", "p", "out"),
+            "Write every output's transfer function to the excitation at complex s into out (complex); nan at a pole.",
+            before=coeffs,
+            after=["return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)"],
+            jit=False,
+        ),
+        Kernel(
+            "frf",
+            ("w", "g", "tau", "p"),
+            "Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole on the axis.",
+            before=coeffs,
+            after=["return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)"],
+            jit=False,
+        ),
+    ]
 
 
 def _pretty(expr: sp.Expr) -> str:
@@ -330,14 +293,17 @@ def render(model: Model, source: str) -> str:
         "Parameter array p (float64), in this order:\n"
         f"{table}\n"
         f"Gain g in {model.feedback.gain_unit}, delay tau in s, complex s in 1/s, w in rad/s.\n"
+        f"Shared helpers from halfcar_sym.runtime, version {runtime.VERSION} (RUNTIME_VERSION).\n"
         '"""\n\n'
         "import cmath\n\n"
         "import numpy as np\n"
         "from numba import njit\n\n"
+        "from halfcar_sym.runtime import frf_from_coeffs, transfer_from_coeffs\n\n"
+        f"RUNTIME_VERSION = {runtime.VERSION}\n\n"
     )
     kernels = _kernels(ls, ch, fo)
     for k in kernels:
         if "p" in k.args:  # plain-Python kernels compute on Python floats (several times faster than numpy scalars)
             k.before = [f"{name} = p[{i}]" if k.jit else f"{name} = float(p[{i}])" for i, name in params] + k.before
-    body = "\n\n".join(k.render(printer) for k in kernels)
-    return header + _metadata(model, ls, ch) + "\n\n" + body + "\n" + _TEMPLATE_KERNELS
+    body = "\n\n".join(k.render(printer) for k in kernels + _wrappers())
+    return header + _metadata(model, ls, ch) + "\n\n" + body

@@ -12,17 +12,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from halfcar_sym.runtime import horner as horner  # the one Horner loop, shared with the generated modules
+
 #: |value| at a critical point below this times the sum of |terms| counts as a double root.
 DOUBLE_ROOT = 1e-12
 
 
-@njit(cache=True)
-def horner(c, x):
-    """``c(x)`` for real ``x``."""
-    acc = 0.0
-    for k in range(c.shape[0]):
-        acc = acc * x + c[k]
-    return acc
 
 
 @njit(cache=True)
