@@ -31,17 +31,94 @@ RUNTIME_VERSION = 1
 
 MODEL_NAME = 'halfcar'
 DESCRIPTION = '3-DOF half-car at idle (engine, body bounce, pitch), Lagrange derivation'
-PARAM_NAMES = ('Lf', 'Lr', 'Le', 'mc', 'Ic', 'me', 'ke', 'ksf', 'ksr', 'ce', 'csf', 'csr')
-PARAM_UNITS = ('m', 'm', 'm', 'kg', 'kg m^2', 'kg', 'N/m', 'N/m', 'N/m', 'N s/m', 'N s/m', 'N s/m')
-PARAM_DEFAULTS = (1.3, 1.5, 1.4, 690.0, 1222.0, 60.0, 150000.0, 17000.0, 22000.0, 1100.0, 1500.0, 1500.0)
-PARAM_CONSTRAINTS = ('>= 0', '>= 0', '>= 0', '> 0', '> 0', '> 0', '>= 0', '>= 0', '>= 0', '>= 0', '>= 0', '>= 0')
-PARAM_DESCRIPTIONS = ('body centroid to front axle', 'body centroid to rear axle', 'body centroid to engine mount (forward)', 'body mass', 'body pitch moment of inertia', 'engine mass', 'engine mount stiffness', 'front suspension stiffness', 'rear suspension stiffness', 'engine mount damping', 'front suspension damping', 'rear suspension damping')
+PARAM_NAMES = (
+    'Lf',
+    'Lr',
+    'Le',
+    'mc',
+    'Ic',
+    'me',
+    'ke',
+    'ksf',
+    'ksr',
+    'ce',
+    'csf',
+    'csr',
+)
+PARAM_UNITS = (
+    'm',
+    'm',
+    'm',
+    'kg',
+    'kg m^2',
+    'kg',
+    'N/m',
+    'N/m',
+    'N/m',
+    'N s/m',
+    'N s/m',
+    'N s/m',
+)
+PARAM_DEFAULTS = (
+    1.3,
+    1.5,
+    1.4,
+    690.0,
+    1222.0,
+    60.0,
+    150000.0,
+    17000.0,
+    22000.0,
+    1100.0,
+    1500.0,
+    1500.0,
+)
+PARAM_CONSTRAINTS = (
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '> 0',
+    '> 0',
+    '> 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+)
+PARAM_DESCRIPTIONS = (
+    'body centroid to front axle',
+    'body centroid to rear axle',
+    'body centroid to engine mount (forward)',
+    'body mass',
+    'body pitch moment of inertia',
+    'engine mass',
+    'engine mount stiffness',
+    'front suspension stiffness',
+    'rear suspension stiffness',
+    'engine mount damping',
+    'front suspension damping',
+    'rear suspension damping',
+)
 COORDINATES = ('x_e', 'x_c', 'theta')
 COORDINATE_UNITS = ('m', 'm', 'rad')
-OUTPUT_NAMES = ('body_displacement', 'pitch_angle', 'engine_displacement', 'body_acceleration', 'pitch_acceleration')
+OUTPUT_NAMES = (
+    'body_displacement',
+    'pitch_angle',
+    'engine_displacement',
+    'body_acceleration',
+    'pitch_acceleration',
+)
 OUTPUT_UNITS = ('m', 'rad', 'm', 'm/s^2', 'rad/s^2')
 OUTPUT_ORDERS = (0, 0, 0, 2, 2)
-OUTPUT_DESCRIPTIONS = ('body centroid vertical displacement', 'body pitch angle', 'engine vertical displacement', 'body centroid vertical acceleration', 'body pitch angular acceleration')
+OUTPUT_DESCRIPTIONS = (
+    'body centroid vertical displacement',
+    'body pitch angle',
+    'engine vertical displacement',
+    'body centroid vertical acceleration',
+    'body pitch angular acceleration',
+)
 EXCITATION = 'f_d'
 EXCITATION_UNIT = 'N'
 GAIN_UNIT = 'N/m'
@@ -49,16 +126,178 @@ FEEDBACK = 'actuator between engine and mount: f = g x_e(t - tau)'
 N_DOF = 3
 DEGREE_P = 6
 DEGREE_Q = 4
-P_SYMBOLIC = ('Ic*mc*me', 'Ic*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le**2*ce*mc*me + Lf**2*csf*mc*me + Lr**2*csr*mc*me', 'Ic*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*ke*me + Ic*ksf*me + Ic*ksr*me + Le**2*ce*csf*me + Le**2*ce*csr*me + Le**2*ke*mc*me - 2*Le*Lf*ce*csf*me + 2*Le*Lr*ce*csr*me + Lf**2*ce*csf*mc + Lf**2*ce*csf*me + Lf**2*csf*csr*me + Lf**2*ksf*mc*me + 2*Lf*Lr*csf*csr*me + Lr**2*ce*csr*mc + Lr**2*ce*csr*me + Lr**2*csf*csr*me + Lr**2*ksr*mc*me', 'Ic*ce*ksf + Ic*ce*ksr + Ic*csf*ke + Ic*csr*ke + Le**2*ce*ksf*me + Le**2*ce*ksr*me + Le**2*csf*ke*me + Le**2*csr*ke*me - 2*Le*Lf*ce*ksf*me - 2*Le*Lf*csf*ke*me + 2*Le*Lr*ce*ksr*me + 2*Le*Lr*csr*ke*me + Lf**2*ce*csf*csr + Lf**2*ce*ksf*mc + Lf**2*ce*ksf*me + Lf**2*csf*ke*mc + Lf**2*csf*ke*me + Lf**2*csf*ksr*me + Lf**2*csr*ksf*me + 2*Lf*Lr*ce*csf*csr + 2*Lf*Lr*csf*ksr*me + 2*Lf*Lr*csr*ksf*me + Lr**2*ce*csf*csr + Lr**2*ce*ksr*mc + Lr**2*ce*ksr*me + Lr**2*csf*ksr*me + Lr**2*csr*ke*mc + Lr**2*csr*ke*me + Lr**2*csr*ksf*me', 'Ic*ke*ksf + Ic*ke*ksr + Le**2*ke*ksf*me + Le**2*ke*ksr*me - 2*Le*Lf*ke*ksf*me + 2*Le*Lr*ke*ksr*me + Lf**2*ce*csf*ksr + Lf**2*ce*csr*ksf + Lf**2*csf*csr*ke + Lf**2*ke*ksf*mc + Lf**2*ke*ksf*me + Lf**2*ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr*ce*csr*ksf + 2*Lf*Lr*csf*csr*ke + 2*Lf*Lr*ksf*ksr*me + Lr**2*ce*csf*ksr + Lr**2*ce*csr*ksf + Lr**2*csf*csr*ke + Lr**2*ke*ksr*mc + Lr**2*ke*ksr*me + Lr**2*ksf*ksr*me', 'Lf**2*ce*ksf*ksr + Lf**2*csf*ke*ksr + Lf**2*csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*csf*ke*ksr + 2*Lf*Lr*csr*ke*ksf + Lr**2*ce*ksf*ksr + Lr**2*csf*ke*ksr + Lr**2*csr*ke*ksf', 'Lf**2*ke*ksf*ksr + 2*Lf*Lr*ke*ksf*ksr + Lr**2*ke*ksf*ksr')
-Q_SYMBOLIC = ('Ic*mc', 'Ic*csf + Ic*csr + Lf**2*csf*mc + Lr**2*csr*mc', 'Ic*ksf + Ic*ksr + Lf**2*csf*csr + Lf**2*ksf*mc + 2*Lf*Lr*csf*csr + Lr**2*csf*csr + Lr**2*ksr*mc', 'Lf**2*csf*ksr + Lf**2*csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr**2*csf*ksr + Lr**2*csr*ksf', 'Lf**2*ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr**2*ksf*ksr')
-P_LATEX = ('Ic mc me', 'Ic ce mc + Ic ce me + Ic csf me + Ic csr me + Le^{2} ce mc me + Lf^{2} csf mc me + Lr^{2} csr mc me', 'Ic ce csf + Ic ce csr + Ic ke mc + Ic ke me + Ic ksf me + Ic ksr me + Le^{2} ce csf me + Le^{2} ce csr me + Le^{2} ke mc me - 2 Le Lf ce csf me + 2 Le Lr ce csr me + Lf^{2} ce csf mc + Lf^{2} ce csf me + Lf^{2} csf csr me + Lf^{2} ksf mc me + 2 Lf Lr csf csr me + Lr^{2} ce csr mc + Lr^{2} ce csr me + Lr^{2} csf csr me + Lr^{2} ksr mc me', 'Ic ce ksf + Ic ce ksr + Ic csf ke + Ic csr ke + Le^{2} ce ksf me + Le^{2} ce ksr me + Le^{2} csf ke me + Le^{2} csr ke me - 2 Le Lf ce ksf me - 2 Le Lf csf ke me + 2 Le Lr ce ksr me + 2 Le Lr csr ke me + Lf^{2} ce csf csr + Lf^{2} ce ksf mc + Lf^{2} ce ksf me + Lf^{2} csf ke mc + Lf^{2} csf ke me + Lf^{2} csf ksr me + Lf^{2} csr ksf me + 2 Lf Lr ce csf csr + 2 Lf Lr csf ksr me + 2 Lf Lr csr ksf me + Lr^{2} ce csf csr + Lr^{2} ce ksr mc + Lr^{2} ce ksr me + Lr^{2} csf ksr me + Lr^{2} csr ke mc + Lr^{2} csr ke me + Lr^{2} csr ksf me', 'Ic ke ksf + Ic ke ksr + Le^{2} ke ksf me + Le^{2} ke ksr me - 2 Le Lf ke ksf me + 2 Le Lr ke ksr me + Lf^{2} ce csf ksr + Lf^{2} ce csr ksf + Lf^{2} csf csr ke + Lf^{2} ke ksf mc + Lf^{2} ke ksf me + Lf^{2} ksf ksr me + 2 Lf Lr ce csf ksr + 2 Lf Lr ce csr ksf + 2 Lf Lr csf csr ke + 2 Lf Lr ksf ksr me + Lr^{2} ce csf ksr + Lr^{2} ce csr ksf + Lr^{2} csf csr ke + Lr^{2} ke ksr mc + Lr^{2} ke ksr me + Lr^{2} ksf ksr me', 'Lf^{2} ce ksf ksr + Lf^{2} csf ke ksr + Lf^{2} csr ke ksf + 2 Lf Lr ce ksf ksr + 2 Lf Lr csf ke ksr + 2 Lf Lr csr ke ksf + Lr^{2} ce ksf ksr + Lr^{2} csf ke ksr + Lr^{2} csr ke ksf', 'Lf^{2} ke ksf ksr + 2 Lf Lr ke ksf ksr + Lr^{2} ke ksf ksr')
-Q_LATEX = ('Ic mc', 'Ic csf + Ic csr + Lf^{2} csf mc + Lr^{2} csr mc', 'Ic ksf + Ic ksr + Lf^{2} csf csr + Lf^{2} ksf mc + 2 Lf Lr csf csr + Lr^{2} csf csr + Lr^{2} ksr mc', 'Lf^{2} csf ksr + Lf^{2} csr ksf + 2 Lf Lr csf ksr + 2 Lf Lr csr ksf + Lr^{2} csf ksr + Lr^{2} csr ksf', 'Lf^{2} ksf ksr + 2 Lf Lr ksf ksr + Lr^{2} ksf ksr')
-P_PRETTY = ('Ic*mc*me', '                                                2              2               2          \nIc*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le *ce*mc*me + Lf *csf*mc*me + Lr *csr*mc*me', '                                                                        2               2               2                                                      2               2               2                2                                    2               2               2                2          \nIc*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*ke*me + Ic*ksf*me + Ic*ksr*me + Le *ce*csf*me + Le *ce*csr*me + Le *ke*mc*me - 2*Le*Lf*ce*csf*me + 2*Le*Lr*ce*csr*me + Lf *ce*csf*mc + Lf *ce*csf*me + Lf *csf*csr*me + Lf *ksf*mc*me + 2*Lf*Lr*csf*csr*me + Lr *ce*csr*mc + Lr *ce*csr*me + Lr *csf*csr*me + Lr *ksr*mc*me', '                                                  2               2               2               2                                                                                               2                2               2               2               2               2                2                                                                               2                2               2               2                2               2               2           \nIc*ce*ksf + Ic*ce*ksr + Ic*csf*ke + Ic*csr*ke + Le *ce*ksf*me + Le *ce*ksr*me + Le *csf*ke*me + Le *csr*ke*me - 2*Le*Lf*ce*ksf*me - 2*Le*Lf*csf*ke*me + 2*Le*Lr*ce*ksr*me + 2*Le*Lr*csr*ke*me + Lf *ce*csf*csr + Lf *ce*ksf*mc + Lf *ce*ksf*me + Lf *csf*ke*mc + Lf *csf*ke*me + Lf *csf*ksr*me + Lf *csr*ksf*me + 2*Lf*Lr*ce*csf*csr + 2*Lf*Lr*csf*ksr*me + 2*Lf*Lr*csr*ksf*me + Lr *ce*csf*csr + Lr *ce*ksr*mc + Lr *ce*ksr*me + Lr *csf*ksr*me + Lr *csr*ke*mc + Lr *csr*ke*me + Lr *csr*ksf*me', '                          2               2                                                       2                2                2                2               2               2                                                                                                    2                2                2                2               2               2           \nIc*ke*ksf + Ic*ke*ksr + Le *ke*ksf*me + Le *ke*ksr*me - 2*Le*Lf*ke*ksf*me + 2*Le*Lr*ke*ksr*me + Lf *ce*csf*ksr + Lf *ce*csr*ksf + Lf *csf*csr*ke + Lf *ke*ksf*mc + Lf *ke*ksf*me + Lf *ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr*ce*csr*ksf + 2*Lf*Lr*csf*csr*ke + 2*Lf*Lr*ksf*ksr*me + Lr *ce*csf*ksr + Lr *ce*csr*ksf + Lr *csf*csr*ke + Lr *ke*ksr*mc + Lr *ke*ksr*me + Lr *ksf*ksr*me', '  2                2                2                                                                               2                2                2           \nLf *ce*ksf*ksr + Lf *csf*ke*ksr + Lf *csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*csf*ke*ksr + 2*Lf*Lr*csr*ke*ksf + Lr *ce*ksf*ksr + Lr *csf*ke*ksr + Lr *csr*ke*ksf', '  2                                     2           \nLf *ke*ksf*ksr + 2*Lf*Lr*ke*ksf*ksr + Lr *ke*ksf*ksr')
-Q_PRETTY = ('Ic*mc', '                    2            2       \nIc*csf + Ic*csr + Lf *csf*mc + Lr *csr*mc', '                    2             2                              2             2       \nIc*ksf + Ic*ksr + Lf *csf*csr + Lf *ksf*mc + 2*Lf*Lr*csf*csr + Lr *csf*csr + Lr *ksr*mc', '  2             2                                                 2             2        \nLf *csf*ksr + Lf *csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr *csf*ksr + Lr *csr*ksf', '  2                               2        \nLf *ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr *ksf*ksr')
+P_SYMBOLIC = (
+    'Ic*mc*me',
+    (
+        'Ic*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le**2*ce*mc*me + Lf**2*csf*mc*me + Lr**2'
+        '*csr*mc*me'
+    ),
+    (
+        'Ic*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*ke*me + Ic*ksf*me + Ic*ksr*me + Le**2*ce*csf*me '
+        '+ Le**2*ce*csr*me + Le**2*ke*mc*me - 2*Le*Lf*ce*csf*me + 2*Le*Lr*ce*csr*me + Lf**2*ce*'
+        'csf*mc + Lf**2*ce*csf*me + Lf**2*csf*csr*me + Lf**2*ksf*mc*me + 2*Lf*Lr*csf*csr*me + L'
+        'r**2*ce*csr*mc + Lr**2*ce*csr*me + Lr**2*csf*csr*me + Lr**2*ksr*mc*me'
+    ),
+    (
+        'Ic*ce*ksf + Ic*ce*ksr + Ic*csf*ke + Ic*csr*ke + Le**2*ce*ksf*me + Le**2*ce*ksr*me + Le'
+        '**2*csf*ke*me + Le**2*csr*ke*me - 2*Le*Lf*ce*ksf*me - 2*Le*Lf*csf*ke*me + 2*Le*Lr*ce*k'
+        'sr*me + 2*Le*Lr*csr*ke*me + Lf**2*ce*csf*csr + Lf**2*ce*ksf*mc + Lf**2*ce*ksf*me + Lf*'
+        '*2*csf*ke*mc + Lf**2*csf*ke*me + Lf**2*csf*ksr*me + Lf**2*csr*ksf*me + 2*Lf*Lr*ce*csf*'
+        'csr + 2*Lf*Lr*csf*ksr*me + 2*Lf*Lr*csr*ksf*me + Lr**2*ce*csf*csr + Lr**2*ce*ksr*mc + L'
+        'r**2*ce*ksr*me + Lr**2*csf*ksr*me + Lr**2*csr*ke*mc + Lr**2*csr*ke*me + Lr**2*csr*ksf*'
+        'me'
+    ),
+    (
+        'Ic*ke*ksf + Ic*ke*ksr + Le**2*ke*ksf*me + Le**2*ke*ksr*me - 2*Le*Lf*ke*ksf*me + 2*Le*L'
+        'r*ke*ksr*me + Lf**2*ce*csf*ksr + Lf**2*ce*csr*ksf + Lf**2*csf*csr*ke + Lf**2*ke*ksf*mc'
+        ' + Lf**2*ke*ksf*me + Lf**2*ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr*ce*csr*ksf + 2*Lf'
+        '*Lr*csf*csr*ke + 2*Lf*Lr*ksf*ksr*me + Lr**2*ce*csf*ksr + Lr**2*ce*csr*ksf + Lr**2*csf*'
+        'csr*ke + Lr**2*ke*ksr*mc + Lr**2*ke*ksr*me + Lr**2*ksf*ksr*me'
+    ),
+    (
+        'Lf**2*ce*ksf*ksr + Lf**2*csf*ke*ksr + Lf**2*csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*'
+        'csf*ke*ksr + 2*Lf*Lr*csr*ke*ksf + Lr**2*ce*ksf*ksr + Lr**2*csf*ke*ksr + Lr**2*csr*ke*k'
+        'sf'
+    ),
+    'Lf**2*ke*ksf*ksr + 2*Lf*Lr*ke*ksf*ksr + Lr**2*ke*ksf*ksr',
+)
+Q_SYMBOLIC = (
+    'Ic*mc',
+    'Ic*csf + Ic*csr + Lf**2*csf*mc + Lr**2*csr*mc',
+    (
+        'Ic*ksf + Ic*ksr + Lf**2*csf*csr + Lf**2*ksf*mc + 2*Lf*Lr*csf*csr + Lr**2*csf*csr + Lr*'
+        '*2*ksr*mc'
+    ),
+    (
+        'Lf**2*csf*ksr + Lf**2*csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr**2*csf*ksr + Lr'
+        '**2*csr*ksf'
+    ),
+    'Lf**2*ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr**2*ksf*ksr',
+)
+P_LATEX = (
+    'Ic mc me',
+    (
+        'Ic ce mc + Ic ce me + Ic csf me + Ic csr me + Le^{2} ce mc me + Lf^{2} csf mc me + Lr^'
+        '{2} csr mc me'
+    ),
+    (
+        'Ic ce csf + Ic ce csr + Ic ke mc + Ic ke me + Ic ksf me + Ic ksr me + Le^{2} ce csf me'
+        ' + Le^{2} ce csr me + Le^{2} ke mc me - 2 Le Lf ce csf me + 2 Le Lr ce csr me + Lf^{2}'
+        ' ce csf mc + Lf^{2} ce csf me + Lf^{2} csf csr me + Lf^{2} ksf mc me + 2 Lf Lr csf csr'
+        ' me + Lr^{2} ce csr mc + Lr^{2} ce csr me + Lr^{2} csf csr me + Lr^{2} ksr mc me'
+    ),
+    (
+        'Ic ce ksf + Ic ce ksr + Ic csf ke + Ic csr ke + Le^{2} ce ksf me + Le^{2} ce ksr me + '
+        'Le^{2} csf ke me + Le^{2} csr ke me - 2 Le Lf ce ksf me - 2 Le Lf csf ke me + 2 Le Lr '
+        'ce ksr me + 2 Le Lr csr ke me + Lf^{2} ce csf csr + Lf^{2} ce ksf mc + Lf^{2} ce ksf m'
+        'e + Lf^{2} csf ke mc + Lf^{2} csf ke me + Lf^{2} csf ksr me + Lf^{2} csr ksf me + 2 Lf'
+        ' Lr ce csf csr + 2 Lf Lr csf ksr me + 2 Lf Lr csr ksf me + Lr^{2} ce csf csr + Lr^{2} '
+        'ce ksr mc + Lr^{2} ce ksr me + Lr^{2} csf ksr me + Lr^{2} csr ke mc + Lr^{2} csr ke me'
+        ' + Lr^{2} csr ksf me'
+    ),
+    (
+        'Ic ke ksf + Ic ke ksr + Le^{2} ke ksf me + Le^{2} ke ksr me - 2 Le Lf ke ksf me + 2 Le'
+        ' Lr ke ksr me + Lf^{2} ce csf ksr + Lf^{2} ce csr ksf + Lf^{2} csf csr ke + Lf^{2} ke '
+        'ksf mc + Lf^{2} ke ksf me + Lf^{2} ksf ksr me + 2 Lf Lr ce csf ksr + 2 Lf Lr ce csr ks'
+        'f + 2 Lf Lr csf csr ke + 2 Lf Lr ksf ksr me + Lr^{2} ce csf ksr + Lr^{2} ce csr ksf + '
+        'Lr^{2} csf csr ke + Lr^{2} ke ksr mc + Lr^{2} ke ksr me + Lr^{2} ksf ksr me'
+    ),
+    (
+        'Lf^{2} ce ksf ksr + Lf^{2} csf ke ksr + Lf^{2} csr ke ksf + 2 Lf Lr ce ksf ksr + 2 Lf '
+        'Lr csf ke ksr + 2 Lf Lr csr ke ksf + Lr^{2} ce ksf ksr + Lr^{2} csf ke ksr + Lr^{2} cs'
+        'r ke ksf'
+    ),
+    'Lf^{2} ke ksf ksr + 2 Lf Lr ke ksf ksr + Lr^{2} ke ksf ksr',
+)
+Q_LATEX = (
+    'Ic mc',
+    'Ic csf + Ic csr + Lf^{2} csf mc + Lr^{2} csr mc',
+    (
+        'Ic ksf + Ic ksr + Lf^{2} csf csr + Lf^{2} ksf mc + 2 Lf Lr csf csr + Lr^{2} csf csr + '
+        'Lr^{2} ksr mc'
+    ),
+    (
+        'Lf^{2} csf ksr + Lf^{2} csr ksf + 2 Lf Lr csf ksr + 2 Lf Lr csr ksf + Lr^{2} csf ksr +'
+        ' Lr^{2} csr ksf'
+    ),
+    'Lf^{2} ksf ksr + 2 Lf Lr ksf ksr + Lr^{2} ksf ksr',
+)
+P_PRETTY = (
+    'Ic*mc*me',
+    (
+        '                                                2              2               2      '
+        '    \nIc*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le *ce*mc*me + Lf *csf*mc*me + Lr *'
+        'csr*mc*me'
+    ),
+    (
+        '                                                                        2             '
+        '  2               2                                                      2            '
+        '   2               2                2                                    2            '
+        '   2               2                2          \nIc*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*'
+        'ke*me + Ic*ksf*me + Ic*ksr*me + Le *ce*csf*me + Le *ce*csr*me + Le *ke*mc*me - 2*Le*Lf'
+        '*ce*csf*me + 2*Le*Lr*ce*csr*me + Lf *ce*csf*mc + Lf *ce*csf*me + Lf *csf*csr*me + Lf *'
+        'ksf*mc*me + 2*Lf*Lr*csf*csr*me + Lr *ce*csr*mc + Lr *ce*csr*me + Lr *csf*csr*me + Lr *'
+        'ksr*mc*me'
+    ),
+    (
+        '                                                  2               2               2   '
+        '            2                                                                         '
+        '                      2                2               2               2              '
+        ' 2               2                2                                                   '
+        '                            2                2               2               2        '
+        '        2               2               2           \nIc*ce*ksf + Ic*ce*ksr + Ic*csf*ke'
+        ' + Ic*csr*ke + Le *ce*ksf*me + Le *ce*ksr*me + Le *csf*ke*me + Le *csr*ke*me - 2*Le*Lf'
+        '*ce*ksf*me - 2*Le*Lf*csf*ke*me + 2*Le*Lr*ce*ksr*me + 2*Le*Lr*csr*ke*me + Lf *ce*csf*cs'
+        'r + Lf *ce*ksf*mc + Lf *ce*ksf*me + Lf *csf*ke*mc + Lf *csf*ke*me + Lf *csf*ksr*me + L'
+        'f *csr*ksf*me + 2*Lf*Lr*ce*csf*csr + 2*Lf*Lr*csf*ksr*me + 2*Lf*Lr*csr*ksf*me + Lr *ce*'
+        'csf*csr + Lr *ce*ksr*mc + Lr *ce*ksr*me + Lr *csf*ksr*me + Lr *csr*ke*mc + Lr *csr*ke*'
+        'me + Lr *csr*ksf*me'
+    ),
+    (
+        '                          2               2                                           '
+        '            2                2                2                2               2      '
+        '         2                                                                            '
+        '                        2                2                2                2          '
+        '     2               2           \nIc*ke*ksf + Ic*ke*ksr + Le *ke*ksf*me + Le *ke*ksr*m'
+        'e - 2*Le*Lf*ke*ksf*me + 2*Le*Lr*ke*ksr*me + Lf *ce*csf*ksr + Lf *ce*csr*ksf + Lf *csf*'
+        'csr*ke + Lf *ke*ksf*mc + Lf *ke*ksf*me + Lf *ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr'
+        '*ce*csr*ksf + 2*Lf*Lr*csf*csr*ke + 2*Lf*Lr*ksf*ksr*me + Lr *ce*csf*ksr + Lr *ce*csr*ks'
+        'f + Lr *csf*csr*ke + Lr *ke*ksr*mc + Lr *ke*ksr*me + Lr *ksf*ksr*me'
+    ),
+    (
+        '  2                2                2                                                 '
+        '                              2                2                2           \nLf *ce*ks'
+        'f*ksr + Lf *csf*ke*ksr + Lf *csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*csf*ke*ksr + 2*'
+        'Lf*Lr*csr*ke*ksf + Lr *ce*ksf*ksr + Lr *csf*ke*ksr + Lr *csr*ke*ksf'
+    ),
+    (
+        '  2                                     2           \nLf *ke*ksf*ksr + 2*Lf*Lr*ke*ksf*k'
+        'sr + Lr *ke*ksf*ksr'
+    ),
+)
+Q_PRETTY = (
+    'Ic*mc',
+    '                    2            2       \nIc*csf + Ic*csr + Lf *csf*mc + Lr *csr*mc',
+    (
+        '                    2             2                              2             2      '
+        ' \nIc*ksf + Ic*ksr + Lf *csf*csr + Lf *ksf*mc + 2*Lf*Lr*csf*csr + Lr *csf*csr + Lr *ksr'
+        '*mc'
+    ),
+    (
+        '  2             2                                                 2             2     '
+        '   \nLf *csf*ksr + Lf *csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr *csf*ksr + Lr *'
+        'csr*ksf'
+    ),
+    (
+        '  2                               2        \nLf *ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr *ksf*ks'
+        'r'
+    ),
+)
 
 
 def char_coeffs(p):
     """Coefficients of P(s) and Q(s), highest degree first: det A = P + g e^{-s tau} Q."""
+    # inputs
     Lf = float(p[0])
     Lr = float(p[1])
     Le = float(p[2])
@@ -73,6 +312,7 @@ def char_coeffs(p):
     csr = float(p[11])
     P = np.zeros(7)
     Q = np.zeros(5)
+    # intermediate terms (44)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -117,11 +357,24 @@ def char_coeffs(p):
     x41 = ksr*x18
     x42 = ksf*x21
     x43 = ksr*x39
+    # outputs
     P[0] = me*x0
     P[1] = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P[2] = ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1 + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
-    P[3] = ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36 + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P[4] = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19 + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42 + me*x43 + x15*x18 + x15*x21
+    P[2] = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P[3] = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P[4] = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
     P[5] = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
     P[6] = ke*x41 + ke*x42 + ke*x43
     Q[0] = x0
@@ -135,6 +388,7 @@ def char_coeffs(p):
 @njit(cache=True)
 def char_det(s, g, tau, p):
     """Characteristic function det A(s) = P(s) + g e^{-s tau} Q(s) at complex s."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -148,6 +402,7 @@ def char_det(s, g, tau, p):
     csf = p[10]
     csr = p[11]
     E = g * cmath.exp(-s * tau)
+    # intermediate terms (44)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -192,11 +447,24 @@ def char_det(s, g, tau, p):
     x41 = ksr*x18
     x42 = ksf*x21
     x43 = ksr*x39
+    # coefficients (12)
     P0 = me*x0
     P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P2 = ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1 + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
-    P3 = ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36 + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P4 = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19 + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42 + me*x43 + x15*x18 + x15*x21
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
     P5 = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
     P6 = ke*x41 + ke*x42 + ke*x43
     Q0 = x0
@@ -204,13 +472,18 @@ def char_det(s, g, tau, p):
     Q2 = x13 + x14 + x17 + x19 + x20 + x22 + x30
     Q3 = x31 + x32 + x33 + x34 + x38 + x40
     Q4 = x41 + x42 + x43
-    D = E*(Q4 + s*(Q3 + s*(Q2 + s*(Q0*s + Q1)))) + P6 + s*(P5 + s*(P4 + s*(P3 + s*(P2 + s*(P0*s + P1)))))
+    # outputs
+    D = (
+            E*(Q4 + s*(Q3 + s*(Q2 + s*(Q0*s + Q1)))) + P6 + s*(P5 + s*(P4 + s*(P3 + s*(P2 + s*(P0*s
+            + P1)))))
+    )
     return D
 
 
 @njit(cache=True)
 def char_det_ds(s, g, tau, p):
     """det A(s) and its derivative d/ds at complex s (for Newton's method)."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -224,6 +497,7 @@ def char_det_ds(s, g, tau, p):
     csf = p[10]
     csr = p[11]
     E = g * cmath.exp(-s * tau)
+    # intermediate terms (44)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -268,11 +542,24 @@ def char_det_ds(s, g, tau, p):
     x41 = ksr*x18
     x42 = ksf*x21
     x43 = ksr*x39
+    # coefficients (12)
     P0 = me*x0
     P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P2 = ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1 + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
-    P3 = ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36 + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P4 = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19 + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42 + me*x43 + x15*x18 + x15*x21
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
     P5 = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
     P6 = ke*x41 + ke*x42 + ke*x43
     Q0 = x0
@@ -280,17 +567,23 @@ def char_det_ds(s, g, tau, p):
     Q2 = x13 + x14 + x17 + x19 + x20 + x22 + x30
     Q3 = x31 + x32 + x33 + x34 + x38 + x40
     Q4 = x41 + x42 + x43
+    # intermediate terms (3)
     x44 = Q0*s
     x45 = Q4 + s*(Q3 + s*(Q2 + s*(Q1 + x44)))
     x46 = P0*s
+    # outputs
     D = E*x45 + P6 + s*(P5 + s*(P4 + s*(P3 + s*(P2 + s*(P1 + x46)))))
-    dD = E*(Q3 + s*(2*Q2 + s*(3*Q1 + 4*x44)) - tau*x45) + P5 + s*(2*P4 + s*(3*P3 + s*(4*P2 + s*(5*P1 + 6*x46))))
+    dD = (
+            E*(Q3 + s*(2*Q2 + s*(3*Q1 + 4*x44)) - tau*x45) + P5 + s*(2*P4 + s*(3*P3 + s*(4*P2
+            + s*(5*P1 + 6*x46))))
+    )
     return D, dD
 
 
 @njit(cache=True)
 def re_im(w, p):
     """Real polynomials PR, PI, QR, QI of P(i w) = PR + i PI and Q(i w) = QR + i QI, w in rad/s."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -303,6 +596,7 @@ def re_im(w, p):
     ce = p[9]
     csf = p[10]
     csr = p[11]
+    # intermediate terms (44)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -347,11 +641,24 @@ def re_im(w, p):
     x41 = ksr*x18
     x42 = ksf*x21
     x43 = ksr*x39
+    # coefficients (12)
     P0 = me*x0
     P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P2 = ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1 + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
-    P3 = ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36 + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P4 = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19 + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42 + me*x43 + x15*x18 + x15*x21
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
     P5 = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
     P6 = ke*x41 + ke*x42 + ke*x43
     Q0 = x0
@@ -359,9 +666,11 @@ def re_im(w, p):
     Q2 = x13 + x14 + x17 + x19 + x20 + x22 + x30
     Q3 = x31 + x32 + x33 + x34 + x38 + x40
     Q4 = x41 + x42 + x43
+    # intermediate terms (3)
     x44 = w**2
     x45 = w**4
     x46 = w**3
+    # outputs
     PR = -P0*w**6 + P2*x45 - P4*x44 + P6
     PI = P1*w**5 - P3*x46 + P5*w
     QR = Q0*x45 - Q2*x44 + Q4
@@ -372,6 +681,7 @@ def re_im(w, p):
 @njit(cache=True)
 def cos_sin(g, w, p):
     """F1, F2 of the paper's eq. (5): on a crossing, cos(w tau) = F1 and sin(w tau) = F2."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -384,6 +694,7 @@ def cos_sin(g, w, p):
     ce = p[9]
     csf = p[10]
     csr = p[11]
+    # intermediate terms (44)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -428,11 +739,24 @@ def cos_sin(g, w, p):
     x41 = ksr*x18
     x42 = ksf*x21
     x43 = ksr*x39
+    # coefficients (12)
     P0 = me*x0
     P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P2 = ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1 + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
-    P3 = ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36 + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P4 = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19 + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42 + me*x43 + x15*x18 + x15*x21
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
     P5 = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
     P6 = ke*x41 + ke*x42 + ke*x43
     Q0 = x0
@@ -440,6 +764,7 @@ def cos_sin(g, w, p):
     Q2 = x13 + x14 + x17 + x19 + x20 + x22 + x30
     Q3 = x31 + x32 + x33 + x34 + x38 + x40
     Q4 = x41 + x42 + x43
+    # intermediate terms (8)
     x44 = w**3
     x45 = -Q1*x44 + Q3*w
     x46 = P1*w**5 - P3*x44 + P5*w
@@ -448,6 +773,7 @@ def cos_sin(g, w, p):
     x49 = Q0*x47 - Q2*x48 + Q4
     x50 = -P0*w**6 + P2*x47 - P4*x48 + P6
     x51 = 1/(g*(x45**2 + x49**2))
+    # outputs
     F1 = x51*(-x45*x46 - x49*x50)
     F2 = x51*(-x45*x50 + x46*x49)
     return F1, F2
@@ -456,6 +782,7 @@ def cos_sin(g, w, p):
 @njit(cache=True)
 def crossing_coeffs(g, p):
     """Coefficients in z = w^2 of |P(i w)|^2 - g^2 |Q(i w)|^2, highest degree first."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -469,6 +796,7 @@ def crossing_coeffs(g, p):
     csf = p[10]
     csr = p[11]
     c = np.zeros(7)
+    # intermediate terms (44)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -513,11 +841,24 @@ def crossing_coeffs(g, p):
     x41 = ksr*x18
     x42 = ksf*x21
     x43 = ksr*x39
+    # coefficients (12)
     P0 = me*x0
     P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P2 = ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1 + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
-    P3 = ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36 + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P4 = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19 + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42 + me*x43 + x15*x18 + x15*x21
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
     P5 = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
     P6 = ke*x41 + ke*x42 + ke*x43
     Q0 = x0
@@ -525,10 +866,12 @@ def crossing_coeffs(g, p):
     Q2 = x13 + x14 + x17 + x19 + x20 + x22 + x30
     Q3 = x31 + x32 + x33 + x34 + x38 + x40
     Q4 = x41 + x42 + x43
+    # intermediate terms (4)
     x44 = 2*P0
     x45 = g**2
     x46 = 2*P2
     x47 = 2*x45
+    # outputs
     c[0] = P0**2
     c[1] = P1**2 - P2*x44
     c[2] = -2*P1*P3 + P2**2 + P4*x44 - Q0**2*x45
@@ -541,6 +884,7 @@ def crossing_coeffs(g, p):
 
 def matrices(p):
     """M, C, K, Kd and b of M q'' + C q' + K q + g Kd q(t - tau) = b u."""
+    # inputs
     Lf = float(p[0])
     Lr = float(p[1])
     Le = float(p[2])
@@ -558,6 +902,7 @@ def matrices(p):
     K = np.zeros((3, 3))
     Kd = np.zeros((3, 3))
     b = np.zeros(3)
+    # intermediate terms (9)
     x0 = -ce
     x1 = Le*ce
     x2 = -Lf*csf + Lr*csr - x1
@@ -567,6 +912,7 @@ def matrices(p):
     x6 = -ke
     x7 = Le*ke
     x8 = -Lf*ksf + Lr*ksr - x7
+    # outputs
     M[0, 0] = me
     M[1, 1] = mc
     M[2, 2] = Ic
@@ -599,6 +945,7 @@ def matrices(p):
 
 def first_order(g, p):
     """A0, A1, B of y' = A0 y + A1 y(t - tau) + B u, y = [q, q'] (A1 includes g)."""
+    # inputs
     Lf = float(p[0])
     Lr = float(p[1])
     Le = float(p[2])
@@ -614,6 +961,7 @@ def first_order(g, p):
     A0 = np.zeros((6, 6))
     A1 = np.zeros((6, 6))
     B = np.zeros(6)
+    # intermediate terms (12)
     x0 = 1/me
     x1 = ke*x0
     x2 = ce*x0
@@ -626,6 +974,7 @@ def first_order(g, p):
     x9 = Le**2
     x10 = Lf**2
     x11 = Lr**2
+    # outputs
     A0[0, 3] = 1.0
     A0[1, 4] = 1.0
     A0[2, 5] = 1.0
@@ -662,6 +1011,7 @@ def first_order(g, p):
 @njit(cache=True)
 def rhs(y, yd, u, g, p, out):
     """Write y' = A0 y + A1 y(t - tau) + B u into out; yd is the delayed state y(t - tau)."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -674,6 +1024,7 @@ def rhs(y, yd, u, g, p, out):
     ce = p[9]
     csf = p[10]
     csr = p[11]
+    # intermediate terms (11)
     x0 = 1/me
     x1 = yd[0]*g
     x2 = Le*ke
@@ -685,17 +1036,28 @@ def rhs(y, yd, u, g, p, out):
     x8 = Le**2
     x9 = Lf**2
     x10 = Lr**2
+    # outputs
     out[0] = y[3]
     out[1] = y[4]
     out[2] = y[5]
-    out[3] = -y[0]*ke*x0 + y[1]*ke*x0 - y[2]*x0*x2 - y[3]*ce*x0 + y[4]*ce*x0 - y[5]*x0*x3 + u*x0 - x0*x1
-    out[4] = y[0]*ke*x4 + y[1]*x4*(-ke - ksf - ksr) + y[2]*x4*x5 + y[3]*ce*x4 + y[4]*x4*(-ce - csf - csr) + y[5]*x4*x6 + x1*x4
-    out[5] = -Le*x1*x7 - y[0]*x2*x7 + y[1]*x5*x7 + y[2]*x7*(-ke*x8 - ksf*x9 - ksr*x10) - y[3]*x3*x7 + y[4]*x6*x7 + y[5]*x7*(-ce*x8 - csf*x9 - csr*x10)
+    out[3] = (
+            -y[0]*ke*x0 + y[1]*ke*x0 - y[2]*x0*x2 - y[3]*ce*x0 + y[4]*ce*x0 - y[5]*x0*x3 + u*x0
+            - x0*x1
+    )
+    out[4] = (
+            y[0]*ke*x4 + y[1]*x4*(-ke - ksf - ksr) + y[2]*x4*x5 + y[3]*ce*x4 + y[4]*x4*(-ce - csf
+            - csr) + y[5]*x4*x6 + x1*x4
+    )
+    out[5] = (
+            -Le*x1*x7 - y[0]*x2*x7 + y[1]*x5*x7 + y[2]*x7*(-ke*x8 - ksf*x9 - ksr*x10) - y[3]*x3*x7
+            + y[4]*x6*x7 + y[5]*x7*(-ce*x8 - csf*x9 - csr*x10)
+    )
     return out
 
 
 def output_matrix(p):
     """Output k is d^ORDER[k]/dt^ORDER[k] of (row k of this matrix) . q."""
+    # inputs
     Lf = float(p[0])
     Lr = float(p[1])
     Le = float(p[2])
@@ -709,6 +1071,7 @@ def output_matrix(p):
     csf = float(p[10])
     csr = float(p[11])
     O = np.zeros((5, 3))
+    # outputs
     O[0, 1] = 1.0
     O[1, 2] = 1.0
     O[2, 0] = 1.0
@@ -719,6 +1082,7 @@ def output_matrix(p):
 
 def transfer_coeffs(p):
     """Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q)."""
+    # inputs
     Lf = float(p[0])
     Lr = float(p[1])
     Le = float(p[2])
@@ -733,6 +1097,7 @@ def transfer_coeffs(p):
     csr = float(p[11])
     NP = np.zeros((5, 6))
     NQ = np.zeros((5, 6))
+    # intermediate terms (48)
     x0 = Ic*ce
     x1 = Le*csr
     x2 = ce*x1
@@ -781,6 +1146,7 @@ def transfer_coeffs(p):
     x45 = -x29
     x46 = Lf*csf - x1 - x31 - x32
     x47 = Lf*ksf - x12 - x34 - x35
+    # outputs
     NP[0, 2] = x0
     NP[0, 3] = x11
     NP[0, 4] = x23
@@ -791,8 +1157,14 @@ def transfer_coeffs(p):
     NP[1, 5] = x37
     NP[2, 1] = Ic*mc
     NP[2, 2] = Ic*csf + Ic*csr + mc*x39 + mc*x7 + mc*x9 + x0
-    NP[2, 3] = Ic*ksf + Ic*ksr + csf*x39 + csf*x9 + csr*x39 + csr*x7 + mc*x20 + mc*x21 + mc*x40 + x10 + 2*x3 + x32*x41 - 2*x5
-    NP[2, 4] = csf*x21 + csf*x40 + csr*x20 + csr*x40 + ksf*x39 + ksf*x9 + ksr*x39 + ksr*x7 + 2*x14 + 2*x16 - 2*x18 - 2*x19 + x22 + x32*x42 + x35*x41
+    NP[2, 3] = (
+            Ic*ksf + Ic*ksr + csf*x39 + csf*x9 + csr*x39 + csr*x7 + mc*x20 + mc*x21 + mc*x40 + x10
+            + 2*x3 + x32*x41 - 2*x5
+    )
+    NP[2, 4] = (
+            csf*x21 + csf*x40 + csr*x20 + csr*x40 + ksf*x39 + ksf*x9 + ksr*x39 + ksr*x7 + 2*x14
+            + 2*x16 - 2*x18 - 2*x19 + x22 + x32*x42 + x35*x41
+    )
     NP[2, 5] = ksf*x21 + ksf*x40 + ksr*x20 + ksr*x40 + 2*x25 - 2*x26 + x27 + x35*x42
     NP[3, 0] = x0
     NP[3, 1] = x11
@@ -818,14 +1190,14 @@ def transfer_coeffs(p):
 
 
 def transfer(s, g, tau, p, out):
-    """Write every output's transfer function to the excitation at complex s into out (complex); nan at a pole."""
+    """Write each output's transfer function at complex s into out (complex); nan at a pole."""
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
     return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)
 
 
 def frf(w, g, tau, p):
-    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole on the axis."""
+    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole."""
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
     return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)

@@ -31,17 +31,94 @@ RUNTIME_VERSION = 1
 
 MODEL_NAME = 'halfcar-paper'
 DESCRIPTION = '3-DOF half-car with the characteristic matrix entries exactly as printed (eq. 2)'
-PARAM_NAMES = ('Lf', 'Lr', 'Le', 'mc', 'Ic', 'me', 'ke', 'ksf', 'ksr', 'ce', 'csf', 'csr')
-PARAM_UNITS = ('m', 'm', 'm', 'kg', 'kg m^2', 'kg', 'N/m', 'N/m', 'N/m', 'N s/m', 'N s/m', 'N s/m')
-PARAM_DEFAULTS = (1.3, 1.5, 1.4, 690.0, 1222.0, 60.0, 150000.0, 17000.0, 22000.0, 1100.0, 1500.0, 1500.0)
-PARAM_CONSTRAINTS = ('>= 0', '>= 0', '>= 0', '> 0', '> 0', '> 0', '>= 0', '>= 0', '>= 0', '>= 0', '>= 0', '>= 0')
-PARAM_DESCRIPTIONS = ('body centroid to front axle', 'body centroid to rear axle', 'body centroid to engine mount (forward)', 'body mass', 'body pitch moment of inertia', 'engine mass', 'engine mount stiffness', 'front suspension stiffness', 'rear suspension stiffness', 'engine mount damping', 'front suspension damping', 'rear suspension damping')
+PARAM_NAMES = (
+    'Lf',
+    'Lr',
+    'Le',
+    'mc',
+    'Ic',
+    'me',
+    'ke',
+    'ksf',
+    'ksr',
+    'ce',
+    'csf',
+    'csr',
+)
+PARAM_UNITS = (
+    'm',
+    'm',
+    'm',
+    'kg',
+    'kg m^2',
+    'kg',
+    'N/m',
+    'N/m',
+    'N/m',
+    'N s/m',
+    'N s/m',
+    'N s/m',
+)
+PARAM_DEFAULTS = (
+    1.3,
+    1.5,
+    1.4,
+    690.0,
+    1222.0,
+    60.0,
+    150000.0,
+    17000.0,
+    22000.0,
+    1100.0,
+    1500.0,
+    1500.0,
+)
+PARAM_CONSTRAINTS = (
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '> 0',
+    '> 0',
+    '> 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+)
+PARAM_DESCRIPTIONS = (
+    'body centroid to front axle',
+    'body centroid to rear axle',
+    'body centroid to engine mount (forward)',
+    'body mass',
+    'body pitch moment of inertia',
+    'engine mass',
+    'engine mount stiffness',
+    'front suspension stiffness',
+    'rear suspension stiffness',
+    'engine mount damping',
+    'front suspension damping',
+    'rear suspension damping',
+)
 COORDINATES = ('x_e', 'x_c', 'theta')
 COORDINATE_UNITS = ('m', 'm', 'rad')
-OUTPUT_NAMES = ('body_displacement', 'pitch_angle', 'engine_displacement', 'body_acceleration', 'pitch_acceleration')
+OUTPUT_NAMES = (
+    'body_displacement',
+    'pitch_angle',
+    'engine_displacement',
+    'body_acceleration',
+    'pitch_acceleration',
+)
 OUTPUT_UNITS = ('m', 'rad', 'm', 'm/s^2', 'rad/s^2')
 OUTPUT_ORDERS = (0, 0, 0, 2, 2)
-OUTPUT_DESCRIPTIONS = ('body centroid vertical displacement', 'body pitch angle', 'engine vertical displacement', 'body centroid vertical acceleration', 'body pitch angular acceleration')
+OUTPUT_DESCRIPTIONS = (
+    'body centroid vertical displacement',
+    'body pitch angle',
+    'engine vertical displacement',
+    'body centroid vertical acceleration',
+    'body pitch angular acceleration',
+)
 EXCITATION = 'f_d'
 EXCITATION_UNIT = 'N'
 GAIN_UNIT = 'N/m'
@@ -49,16 +126,172 @@ FEEDBACK = 'f = g x_e(t - tau), entering column 1 as printed'
 N_DOF = 3
 DEGREE_P = 6
 DEGREE_Q = 4
-P_SYMBOLIC = ('Ic*mc*me', 'Ic*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le*Lf*ce*mc*me + Lf**2*csf*mc*me + Lr**2*csr*mc*me', 'Ic*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*ke*me + Ic*ksf*me + Ic*ksr*me + Le*Lf*ce*csr*me + Le*Lf*ke*mc*me + Le*Lr*ce*csr*me + Lf**2*ce*csf*mc + Lf**2*csf*csr*me + Lf**2*ksf*mc*me + Lf*Lr*ce*csr*me + 2*Lf*Lr*csf*csr*me + Lr**2*ce*csr*mc + Lr**2*ce*csr*me + Lr**2*csf*csr*me + Lr**2*ksr*mc*me', 'Ic*ce*ksf + Ic*ce*ksr + Ic*csf*ke + Ic*csr*ke + Le*Lf*ce*ksr*me + Le*Lf*csr*ke*me + Le*Lr*ce*ksr*me + Le*Lr*csr*ke*me + Lf**2*ce*csf*csr + Lf**2*ce*ksf*mc + Lf**2*csf*ke*mc + Lf**2*csf*ksr*me + Lf**2*csr*ksf*me + 2*Lf*Lr*ce*csf*csr + Lf*Lr*ce*ksr*me + 2*Lf*Lr*csf*ksr*me + Lf*Lr*csr*ke*me + 2*Lf*Lr*csr*ksf*me + Lr**2*ce*csf*csr + Lr**2*ce*ksr*mc + Lr**2*ce*ksr*me + Lr**2*csf*ksr*me + Lr**2*csr*ke*mc + Lr**2*csr*ke*me + Lr**2*csr*ksf*me', 'Ic*ke*ksf + Ic*ke*ksr + Le*Lf*ke*ksr*me + Le*Lr*ke*ksr*me + Lf**2*ce*csf*ksr + Lf**2*ce*csr*ksf + Lf**2*csf*csr*ke + Lf**2*ke*ksf*mc + Lf**2*ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr*ce*csr*ksf + 2*Lf*Lr*csf*csr*ke + Lf*Lr*ke*ksr*me + 2*Lf*Lr*ksf*ksr*me + Lr**2*ce*csf*ksr + Lr**2*ce*csr*ksf + Lr**2*csf*csr*ke + Lr**2*ke*ksr*mc + Lr**2*ke*ksr*me + Lr**2*ksf*ksr*me', 'Lf**2*ce*ksf*ksr + Lf**2*csf*ke*ksr + Lf**2*csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*csf*ke*ksr + 2*Lf*Lr*csr*ke*ksf + Lr**2*ce*ksf*ksr + Lr**2*csf*ke*ksr + Lr**2*csr*ke*ksf', 'Lf**2*ke*ksf*ksr + 2*Lf*Lr*ke*ksf*ksr + Lr**2*ke*ksf*ksr')
-Q_SYMBOLIC = ('Ic*mc', 'Ic*csf + Ic*csr + Lf**2*csf*mc + Lr**2*csr*mc', 'Ic*ksf + Ic*ksr + Lf**2*csf*csr + Lf**2*ksf*mc + 2*Lf*Lr*csf*csr + Lr**2*csf*csr + Lr**2*ksr*mc', 'Lf**2*csf*ksr + Lf**2*csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr**2*csf*ksr + Lr**2*csr*ksf', 'Lf**2*ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr**2*ksf*ksr')
-P_LATEX = ('Ic mc me', 'Ic ce mc + Ic ce me + Ic csf me + Ic csr me + Le Lf ce mc me + Lf^{2} csf mc me + Lr^{2} csr mc me', 'Ic ce csf + Ic ce csr + Ic ke mc + Ic ke me + Ic ksf me + Ic ksr me + Le Lf ce csr me + Le Lf ke mc me + Le Lr ce csr me + Lf^{2} ce csf mc + Lf^{2} csf csr me + Lf^{2} ksf mc me + Lf Lr ce csr me + 2 Lf Lr csf csr me + Lr^{2} ce csr mc + Lr^{2} ce csr me + Lr^{2} csf csr me + Lr^{2} ksr mc me', 'Ic ce ksf + Ic ce ksr + Ic csf ke + Ic csr ke + Le Lf ce ksr me + Le Lf csr ke me + Le Lr ce ksr me + Le Lr csr ke me + Lf^{2} ce csf csr + Lf^{2} ce ksf mc + Lf^{2} csf ke mc + Lf^{2} csf ksr me + Lf^{2} csr ksf me + 2 Lf Lr ce csf csr + Lf Lr ce ksr me + 2 Lf Lr csf ksr me + Lf Lr csr ke me + 2 Lf Lr csr ksf me + Lr^{2} ce csf csr + Lr^{2} ce ksr mc + Lr^{2} ce ksr me + Lr^{2} csf ksr me + Lr^{2} csr ke mc + Lr^{2} csr ke me + Lr^{2} csr ksf me', 'Ic ke ksf + Ic ke ksr + Le Lf ke ksr me + Le Lr ke ksr me + Lf^{2} ce csf ksr + Lf^{2} ce csr ksf + Lf^{2} csf csr ke + Lf^{2} ke ksf mc + Lf^{2} ksf ksr me + 2 Lf Lr ce csf ksr + 2 Lf Lr ce csr ksf + 2 Lf Lr csf csr ke + Lf Lr ke ksr me + 2 Lf Lr ksf ksr me + Lr^{2} ce csf ksr + Lr^{2} ce csr ksf + Lr^{2} csf csr ke + Lr^{2} ke ksr mc + Lr^{2} ke ksr me + Lr^{2} ksf ksr me', 'Lf^{2} ce ksf ksr + Lf^{2} csf ke ksr + Lf^{2} csr ke ksf + 2 Lf Lr ce ksf ksr + 2 Lf Lr csf ke ksr + 2 Lf Lr csr ke ksf + Lr^{2} ce ksf ksr + Lr^{2} csf ke ksr + Lr^{2} csr ke ksf', 'Lf^{2} ke ksf ksr + 2 Lf Lr ke ksf ksr + Lr^{2} ke ksf ksr')
-Q_LATEX = ('Ic mc', 'Ic csf + Ic csr + Lf^{2} csf mc + Lr^{2} csr mc', 'Ic ksf + Ic ksr + Lf^{2} csf csr + Lf^{2} ksf mc + 2 Lf Lr csf csr + Lr^{2} csf csr + Lr^{2} ksr mc', 'Lf^{2} csf ksr + Lf^{2} csr ksf + 2 Lf Lr csf ksr + 2 Lf Lr csr ksf + Lr^{2} csf ksr + Lr^{2} csr ksf', 'Lf^{2} ksf ksr + 2 Lf Lr ksf ksr + Lr^{2} ksf ksr')
-P_PRETTY = ('Ic*mc*me', '                                                                 2               2          \nIc*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le*Lf*ce*mc*me + Lf *csf*mc*me + Lr *csr*mc*me', '                                                                                                                             2               2                2                                                      2               2               2                2          \nIc*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*ke*me + Ic*ksf*me + Ic*ksr*me + Le*Lf*ce*csr*me + Le*Lf*ke*mc*me + Le*Lr*ce*csr*me + Lf *ce*csf*mc + Lf *csf*csr*me + Lf *ksf*mc*me + Lf*Lr*ce*csr*me + 2*Lf*Lr*csf*csr*me + Lr *ce*csr*mc + Lr *ce*csr*me + Lr *csf*csr*me + Lr *ksr*mc*me', '                                                                                                                          2                2               2               2                2                                                                                                                   2                2               2               2                2               2               2           \nIc*ce*ksf + Ic*ce*ksr + Ic*csf*ke + Ic*csr*ke + Le*Lf*ce*ksr*me + Le*Lf*csr*ke*me + Le*Lr*ce*ksr*me + Le*Lr*csr*ke*me + Lf *ce*csf*csr + Lf *ce*ksf*mc + Lf *csf*ke*mc + Lf *csf*ksr*me + Lf *csr*ksf*me + 2*Lf*Lr*ce*csf*csr + Lf*Lr*ce*ksr*me + 2*Lf*Lr*csf*ksr*me + Lf*Lr*csr*ke*me + 2*Lf*Lr*csr*ksf*me + Lr *ce*csf*csr + Lr *ce*ksr*mc + Lr *ce*ksr*me + Lr *csf*ksr*me + Lr *csr*ke*mc + Lr *csr*ke*me + Lr *csr*ksf*me', '                                                              2                2                2                2               2                                                                                                                      2                2                2                2               2               2           \nIc*ke*ksf + Ic*ke*ksr + Le*Lf*ke*ksr*me + Le*Lr*ke*ksr*me + Lf *ce*csf*ksr + Lf *ce*csr*ksf + Lf *csf*csr*ke + Lf *ke*ksf*mc + Lf *ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr*ce*csr*ksf + 2*Lf*Lr*csf*csr*ke + Lf*Lr*ke*ksr*me + 2*Lf*Lr*ksf*ksr*me + Lr *ce*csf*ksr + Lr *ce*csr*ksf + Lr *csf*csr*ke + Lr *ke*ksr*mc + Lr *ke*ksr*me + Lr *ksf*ksr*me', '  2                2                2                                                                               2                2                2           \nLf *ce*ksf*ksr + Lf *csf*ke*ksr + Lf *csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*csf*ke*ksr + 2*Lf*Lr*csr*ke*ksf + Lr *ce*ksf*ksr + Lr *csf*ke*ksr + Lr *csr*ke*ksf', '  2                                     2           \nLf *ke*ksf*ksr + 2*Lf*Lr*ke*ksf*ksr + Lr *ke*ksf*ksr')
-Q_PRETTY = ('Ic*mc', '                    2            2       \nIc*csf + Ic*csr + Lf *csf*mc + Lr *csr*mc', '                    2             2                              2             2       \nIc*ksf + Ic*ksr + Lf *csf*csr + Lf *ksf*mc + 2*Lf*Lr*csf*csr + Lr *csf*csr + Lr *ksr*mc', '  2             2                                                 2             2        \nLf *csf*ksr + Lf *csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr *csf*ksr + Lr *csr*ksf', '  2                               2        \nLf *ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr *ksf*ksr')
+P_SYMBOLIC = (
+    'Ic*mc*me',
+    (
+        'Ic*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le*Lf*ce*mc*me + Lf**2*csf*mc*me + Lr**2'
+        '*csr*mc*me'
+    ),
+    (
+        'Ic*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*ke*me + Ic*ksf*me + Ic*ksr*me + Le*Lf*ce*csr*me '
+        '+ Le*Lf*ke*mc*me + Le*Lr*ce*csr*me + Lf**2*ce*csf*mc + Lf**2*csf*csr*me + Lf**2*ksf*mc'
+        '*me + Lf*Lr*ce*csr*me + 2*Lf*Lr*csf*csr*me + Lr**2*ce*csr*mc + Lr**2*ce*csr*me + Lr**2'
+        '*csf*csr*me + Lr**2*ksr*mc*me'
+    ),
+    (
+        'Ic*ce*ksf + Ic*ce*ksr + Ic*csf*ke + Ic*csr*ke + Le*Lf*ce*ksr*me + Le*Lf*csr*ke*me + Le'
+        '*Lr*ce*ksr*me + Le*Lr*csr*ke*me + Lf**2*ce*csf*csr + Lf**2*ce*ksf*mc + Lf**2*csf*ke*mc'
+        ' + Lf**2*csf*ksr*me + Lf**2*csr*ksf*me + 2*Lf*Lr*ce*csf*csr + Lf*Lr*ce*ksr*me + 2*Lf*L'
+        'r*csf*ksr*me + Lf*Lr*csr*ke*me + 2*Lf*Lr*csr*ksf*me + Lr**2*ce*csf*csr + Lr**2*ce*ksr*'
+        'mc + Lr**2*ce*ksr*me + Lr**2*csf*ksr*me + Lr**2*csr*ke*mc + Lr**2*csr*ke*me + Lr**2*cs'
+        'r*ksf*me'
+    ),
+    (
+        'Ic*ke*ksf + Ic*ke*ksr + Le*Lf*ke*ksr*me + Le*Lr*ke*ksr*me + Lf**2*ce*csf*ksr + Lf**2*c'
+        'e*csr*ksf + Lf**2*csf*csr*ke + Lf**2*ke*ksf*mc + Lf**2*ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr'
+        ' + 2*Lf*Lr*ce*csr*ksf + 2*Lf*Lr*csf*csr*ke + Lf*Lr*ke*ksr*me + 2*Lf*Lr*ksf*ksr*me + Lr'
+        '**2*ce*csf*ksr + Lr**2*ce*csr*ksf + Lr**2*csf*csr*ke + Lr**2*ke*ksr*mc + Lr**2*ke*ksr*'
+        'me + Lr**2*ksf*ksr*me'
+    ),
+    (
+        'Lf**2*ce*ksf*ksr + Lf**2*csf*ke*ksr + Lf**2*csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*'
+        'csf*ke*ksr + 2*Lf*Lr*csr*ke*ksf + Lr**2*ce*ksf*ksr + Lr**2*csf*ke*ksr + Lr**2*csr*ke*k'
+        'sf'
+    ),
+    'Lf**2*ke*ksf*ksr + 2*Lf*Lr*ke*ksf*ksr + Lr**2*ke*ksf*ksr',
+)
+Q_SYMBOLIC = (
+    'Ic*mc',
+    'Ic*csf + Ic*csr + Lf**2*csf*mc + Lr**2*csr*mc',
+    (
+        'Ic*ksf + Ic*ksr + Lf**2*csf*csr + Lf**2*ksf*mc + 2*Lf*Lr*csf*csr + Lr**2*csf*csr + Lr*'
+        '*2*ksr*mc'
+    ),
+    (
+        'Lf**2*csf*ksr + Lf**2*csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr**2*csf*ksr + Lr'
+        '**2*csr*ksf'
+    ),
+    'Lf**2*ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr**2*ksf*ksr',
+)
+P_LATEX = (
+    'Ic mc me',
+    (
+        'Ic ce mc + Ic ce me + Ic csf me + Ic csr me + Le Lf ce mc me + Lf^{2} csf mc me + Lr^{'
+        '2} csr mc me'
+    ),
+    (
+        'Ic ce csf + Ic ce csr + Ic ke mc + Ic ke me + Ic ksf me + Ic ksr me + Le Lf ce csr me '
+        '+ Le Lf ke mc me + Le Lr ce csr me + Lf^{2} ce csf mc + Lf^{2} csf csr me + Lf^{2} ksf'
+        ' mc me + Lf Lr ce csr me + 2 Lf Lr csf csr me + Lr^{2} ce csr mc + Lr^{2} ce csr me + '
+        'Lr^{2} csf csr me + Lr^{2} ksr mc me'
+    ),
+    (
+        'Ic ce ksf + Ic ce ksr + Ic csf ke + Ic csr ke + Le Lf ce ksr me + Le Lf csr ke me + Le'
+        ' Lr ce ksr me + Le Lr csr ke me + Lf^{2} ce csf csr + Lf^{2} ce ksf mc + Lf^{2} csf ke'
+        ' mc + Lf^{2} csf ksr me + Lf^{2} csr ksf me + 2 Lf Lr ce csf csr + Lf Lr ce ksr me + 2'
+        ' Lf Lr csf ksr me + Lf Lr csr ke me + 2 Lf Lr csr ksf me + Lr^{2} ce csf csr + Lr^{2} '
+        'ce ksr mc + Lr^{2} ce ksr me + Lr^{2} csf ksr me + Lr^{2} csr ke mc + Lr^{2} csr ke me'
+        ' + Lr^{2} csr ksf me'
+    ),
+    (
+        'Ic ke ksf + Ic ke ksr + Le Lf ke ksr me + Le Lr ke ksr me + Lf^{2} ce csf ksr + Lf^{2}'
+        ' ce csr ksf + Lf^{2} csf csr ke + Lf^{2} ke ksf mc + Lf^{2} ksf ksr me + 2 Lf Lr ce cs'
+        'f ksr + 2 Lf Lr ce csr ksf + 2 Lf Lr csf csr ke + Lf Lr ke ksr me + 2 Lf Lr ksf ksr me'
+        ' + Lr^{2} ce csf ksr + Lr^{2} ce csr ksf + Lr^{2} csf csr ke + Lr^{2} ke ksr mc + Lr^{'
+        '2} ke ksr me + Lr^{2} ksf ksr me'
+    ),
+    (
+        'Lf^{2} ce ksf ksr + Lf^{2} csf ke ksr + Lf^{2} csr ke ksf + 2 Lf Lr ce ksf ksr + 2 Lf '
+        'Lr csf ke ksr + 2 Lf Lr csr ke ksf + Lr^{2} ce ksf ksr + Lr^{2} csf ke ksr + Lr^{2} cs'
+        'r ke ksf'
+    ),
+    'Lf^{2} ke ksf ksr + 2 Lf Lr ke ksf ksr + Lr^{2} ke ksf ksr',
+)
+Q_LATEX = (
+    'Ic mc',
+    'Ic csf + Ic csr + Lf^{2} csf mc + Lr^{2} csr mc',
+    (
+        'Ic ksf + Ic ksr + Lf^{2} csf csr + Lf^{2} ksf mc + 2 Lf Lr csf csr + Lr^{2} csf csr + '
+        'Lr^{2} ksr mc'
+    ),
+    (
+        'Lf^{2} csf ksr + Lf^{2} csr ksf + 2 Lf Lr csf ksr + 2 Lf Lr csr ksf + Lr^{2} csf ksr +'
+        ' Lr^{2} csr ksf'
+    ),
+    'Lf^{2} ksf ksr + 2 Lf Lr ksf ksr + Lr^{2} ksf ksr',
+)
+P_PRETTY = (
+    'Ic*mc*me',
+    (
+        '                                                                 2               2    '
+        '      \nIc*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le*Lf*ce*mc*me + Lf *csf*mc*me + '
+        'Lr *csr*mc*me'
+    ),
+    (
+        '                                                                                      '
+        '                                       2               2                2             '
+        '                                         2               2               2            '
+        '    2          \nIc*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*ke*me + Ic*ksf*me + Ic*ksr*me + '
+        'Le*Lf*ce*csr*me + Le*Lf*ke*mc*me + Le*Lr*ce*csr*me + Lf *ce*csf*mc + Lf *csf*csr*me + '
+        'Lf *ksf*mc*me + Lf*Lr*ce*csr*me + 2*Lf*Lr*csf*csr*me + Lr *ce*csr*mc + Lr *ce*csr*me +'
+        ' Lr *csf*csr*me + Lr *ksr*mc*me'
+    ),
+    (
+        '                                                                                      '
+        '                                    2                2               2               2'
+        '                2                                                                     '
+        '                                              2                2               2      '
+        '         2                2               2               2           \nIc*ce*ksf + Ic*'
+        'ce*ksr + Ic*csf*ke + Ic*csr*ke + Le*Lf*ce*ksr*me + Le*Lf*csr*ke*me + Le*Lr*ce*ksr*me +'
+        ' Le*Lr*csr*ke*me + Lf *ce*csf*csr + Lf *ce*ksf*mc + Lf *csf*ke*mc + Lf *csf*ksr*me + L'
+        'f *csr*ksf*me + 2*Lf*Lr*ce*csf*csr + Lf*Lr*ce*ksr*me + 2*Lf*Lr*csf*ksr*me + Lf*Lr*csr*'
+        'ke*me + 2*Lf*Lr*csr*ksf*me + Lr *ce*csf*csr + Lr *ce*ksr*mc + Lr *ce*ksr*me + Lr *csf*'
+        'ksr*me + Lr *csr*ke*mc + Lr *csr*ke*me + Lr *csr*ksf*me'
+    ),
+    (
+        '                                                              2                2      '
+        '          2                2               2                                          '
+        '                                                                            2         '
+        '       2                2                2               2               2           \n'
+        'Ic*ke*ksf + Ic*ke*ksr + Le*Lf*ke*ksr*me + Le*Lr*ke*ksr*me + Lf *ce*csf*ksr + Lf *ce*cs'
+        'r*ksf + Lf *csf*csr*ke + Lf *ke*ksf*mc + Lf *ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr'
+        '*ce*csr*ksf + 2*Lf*Lr*csf*csr*ke + Lf*Lr*ke*ksr*me + 2*Lf*Lr*ksf*ksr*me + Lr *ce*csf*k'
+        'sr + Lr *ce*csr*ksf + Lr *csf*csr*ke + Lr *ke*ksr*mc + Lr *ke*ksr*me + Lr *ksf*ksr*me'
+    ),
+    (
+        '  2                2                2                                                 '
+        '                              2                2                2           \nLf *ce*ks'
+        'f*ksr + Lf *csf*ke*ksr + Lf *csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*csf*ke*ksr + 2*'
+        'Lf*Lr*csr*ke*ksf + Lr *ce*ksf*ksr + Lr *csf*ke*ksr + Lr *csr*ke*ksf'
+    ),
+    (
+        '  2                                     2           \nLf *ke*ksf*ksr + 2*Lf*Lr*ke*ksf*k'
+        'sr + Lr *ke*ksf*ksr'
+    ),
+)
+Q_PRETTY = (
+    'Ic*mc',
+    '                    2            2       \nIc*csf + Ic*csr + Lf *csf*mc + Lr *csr*mc',
+    (
+        '                    2             2                              2             2      '
+        ' \nIc*ksf + Ic*ksr + Lf *csf*csr + Lf *ksf*mc + 2*Lf*Lr*csf*csr + Lr *csf*csr + Lr *ksr'
+        '*mc'
+    ),
+    (
+        '  2             2                                                 2             2     '
+        '   \nLf *csf*ksr + Lf *csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr *csf*ksr + Lr *'
+        'csr*ksf'
+    ),
+    (
+        '  2                               2        \nLf *ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr *ksf*ks'
+        'r'
+    ),
+)
 
 
 def char_coeffs(p):
     """Coefficients of P(s) and Q(s), highest degree first: det A = P + g e^{-s tau} Q."""
+    # inputs
     Lf = float(p[0])
     Lr = float(p[1])
     Le = float(p[2])
@@ -73,6 +306,7 @@ def char_coeffs(p):
     csr = float(p[11])
     P = np.zeros(7)
     Q = np.zeros(5)
+    # intermediate terms (41)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -114,11 +348,23 @@ def char_coeffs(p):
     x38 = ksr*x21
     x39 = ksf*x24
     x40 = x29*x36
+    # outputs
     P[0] = me*x0
     P[1] = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P[2] = ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14 + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
-    P[3] = ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2 + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15 + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
-    P[4] = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22 + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29 + x29*x30
+    P[2] = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14
+            + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
+    )
+    P[3] = (
+            ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2
+            + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15
+            + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
+    )
+    P[4] = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22
+            + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29
+            + x29*x30
+    )
     P[5] = ce*x38 + ce*x39 + ce*x40 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x35 + ke*x37
     P[6] = ke*x38 + ke*x39 + ke*x40
     Q[0] = x0
@@ -132,6 +378,7 @@ def char_coeffs(p):
 @njit(cache=True)
 def char_det(s, g, tau, p):
     """Characteristic function det A(s) = P(s) + g e^{-s tau} Q(s) at complex s."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -145,6 +392,7 @@ def char_det(s, g, tau, p):
     csf = p[10]
     csr = p[11]
     E = g * cmath.exp(-s * tau)
+    # intermediate terms (41)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -186,11 +434,23 @@ def char_det(s, g, tau, p):
     x38 = ksr*x21
     x39 = ksf*x24
     x40 = x29*x36
+    # coefficients (12)
     P0 = me*x0
     P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P2 = ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14 + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
-    P3 = ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2 + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15 + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
-    P4 = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22 + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29 + x29*x30
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14
+            + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2
+            + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15
+            + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22
+            + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29
+            + x29*x30
+    )
     P5 = ce*x38 + ce*x39 + ce*x40 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x35 + ke*x37
     P6 = ke*x38 + ke*x39 + ke*x40
     Q0 = x0
@@ -198,13 +458,18 @@ def char_det(s, g, tau, p):
     Q2 = x13 + x14 + x20 + x22 + x23 + x25 + x28
     Q3 = x31 + x32 + x33 + x34 + x35 + x37
     Q4 = x38 + x39 + x40
-    D = E*(Q4 + s*(Q3 + s*(Q2 + s*(Q0*s + Q1)))) + P6 + s*(P5 + s*(P4 + s*(P3 + s*(P2 + s*(P0*s + P1)))))
+    # outputs
+    D = (
+            E*(Q4 + s*(Q3 + s*(Q2 + s*(Q0*s + Q1)))) + P6 + s*(P5 + s*(P4 + s*(P3 + s*(P2 + s*(P0*s
+            + P1)))))
+    )
     return D
 
 
 @njit(cache=True)
 def char_det_ds(s, g, tau, p):
     """det A(s) and its derivative d/ds at complex s (for Newton's method)."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -218,6 +483,7 @@ def char_det_ds(s, g, tau, p):
     csf = p[10]
     csr = p[11]
     E = g * cmath.exp(-s * tau)
+    # intermediate terms (41)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -259,11 +525,23 @@ def char_det_ds(s, g, tau, p):
     x38 = ksr*x21
     x39 = ksf*x24
     x40 = x29*x36
+    # coefficients (12)
     P0 = me*x0
     P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P2 = ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14 + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
-    P3 = ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2 + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15 + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
-    P4 = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22 + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29 + x29*x30
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14
+            + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2
+            + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15
+            + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22
+            + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29
+            + x29*x30
+    )
     P5 = ce*x38 + ce*x39 + ce*x40 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x35 + ke*x37
     P6 = ke*x38 + ke*x39 + ke*x40
     Q0 = x0
@@ -271,17 +549,23 @@ def char_det_ds(s, g, tau, p):
     Q2 = x13 + x14 + x20 + x22 + x23 + x25 + x28
     Q3 = x31 + x32 + x33 + x34 + x35 + x37
     Q4 = x38 + x39 + x40
+    # intermediate terms (3)
     x41 = Q0*s
     x42 = Q4 + s*(Q3 + s*(Q2 + s*(Q1 + x41)))
     x43 = P0*s
+    # outputs
     D = E*x42 + P6 + s*(P5 + s*(P4 + s*(P3 + s*(P2 + s*(P1 + x43)))))
-    dD = E*(Q3 + s*(2*Q2 + s*(3*Q1 + 4*x41)) - tau*x42) + P5 + s*(2*P4 + s*(3*P3 + s*(4*P2 + s*(5*P1 + 6*x43))))
+    dD = (
+            E*(Q3 + s*(2*Q2 + s*(3*Q1 + 4*x41)) - tau*x42) + P5 + s*(2*P4 + s*(3*P3 + s*(4*P2
+            + s*(5*P1 + 6*x43))))
+    )
     return D, dD
 
 
 @njit(cache=True)
 def re_im(w, p):
     """Real polynomials PR, PI, QR, QI of P(i w) = PR + i PI and Q(i w) = QR + i QI, w in rad/s."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -294,6 +578,7 @@ def re_im(w, p):
     ce = p[9]
     csf = p[10]
     csr = p[11]
+    # intermediate terms (41)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -335,11 +620,23 @@ def re_im(w, p):
     x38 = ksr*x21
     x39 = ksf*x24
     x40 = x29*x36
+    # coefficients (12)
     P0 = me*x0
     P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P2 = ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14 + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
-    P3 = ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2 + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15 + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
-    P4 = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22 + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29 + x29*x30
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14
+            + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2
+            + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15
+            + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22
+            + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29
+            + x29*x30
+    )
     P5 = ce*x38 + ce*x39 + ce*x40 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x35 + ke*x37
     P6 = ke*x38 + ke*x39 + ke*x40
     Q0 = x0
@@ -347,9 +644,11 @@ def re_im(w, p):
     Q2 = x13 + x14 + x20 + x22 + x23 + x25 + x28
     Q3 = x31 + x32 + x33 + x34 + x35 + x37
     Q4 = x38 + x39 + x40
+    # intermediate terms (3)
     x41 = w**2
     x42 = w**4
     x43 = w**3
+    # outputs
     PR = -P0*w**6 + P2*x42 - P4*x41 + P6
     PI = P1*w**5 - P3*x43 + P5*w
     QR = Q0*x42 - Q2*x41 + Q4
@@ -360,6 +659,7 @@ def re_im(w, p):
 @njit(cache=True)
 def cos_sin(g, w, p):
     """F1, F2 of the paper's eq. (5): on a crossing, cos(w tau) = F1 and sin(w tau) = F2."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -372,6 +672,7 @@ def cos_sin(g, w, p):
     ce = p[9]
     csf = p[10]
     csr = p[11]
+    # intermediate terms (41)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -413,11 +714,23 @@ def cos_sin(g, w, p):
     x38 = ksr*x21
     x39 = ksf*x24
     x40 = x29*x36
+    # coefficients (12)
     P0 = me*x0
     P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P2 = ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14 + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
-    P3 = ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2 + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15 + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
-    P4 = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22 + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29 + x29*x30
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14
+            + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2
+            + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15
+            + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22
+            + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29
+            + x29*x30
+    )
     P5 = ce*x38 + ce*x39 + ce*x40 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x35 + ke*x37
     P6 = ke*x38 + ke*x39 + ke*x40
     Q0 = x0
@@ -425,6 +738,7 @@ def cos_sin(g, w, p):
     Q2 = x13 + x14 + x20 + x22 + x23 + x25 + x28
     Q3 = x31 + x32 + x33 + x34 + x35 + x37
     Q4 = x38 + x39 + x40
+    # intermediate terms (8)
     x41 = w**3
     x42 = -Q1*x41 + Q3*w
     x43 = P1*w**5 - P3*x41 + P5*w
@@ -433,6 +747,7 @@ def cos_sin(g, w, p):
     x46 = Q0*x44 - Q2*x45 + Q4
     x47 = -P0*w**6 + P2*x44 - P4*x45 + P6
     x48 = 1/(g*(x42**2 + x46**2))
+    # outputs
     F1 = x48*(-x42*x43 - x46*x47)
     F2 = x48*(-x42*x47 + x43*x46)
     return F1, F2
@@ -441,6 +756,7 @@ def cos_sin(g, w, p):
 @njit(cache=True)
 def crossing_coeffs(g, p):
     """Coefficients in z = w^2 of |P(i w)|^2 - g^2 |Q(i w)|^2, highest degree first."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -454,6 +770,7 @@ def crossing_coeffs(g, p):
     csf = p[10]
     csr = p[11]
     c = np.zeros(7)
+    # intermediate terms (41)
     x0 = Ic*mc
     x1 = Ic*me
     x2 = Ic*csf
@@ -495,11 +812,23 @@ def crossing_coeffs(g, p):
     x38 = ksr*x21
     x39 = ksf*x24
     x40 = x29*x36
+    # coefficients (12)
     P0 = me*x0
     P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
-    P2 = ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14 + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
-    P3 = ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2 + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15 + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
-    P4 = ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22 + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29 + x29*x30
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 + csr*x6 + ke*x0 + ke*x1 + mc*x17 + me*x13 + me*x14
+            + me*x20 + me*x22 + me*x23 + me*x25 + me*x28 + x11*x4 + x18*x19 + x18*x5
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x20 + ce*x22 + ce*x23 + ce*x25 + ce*x28 + csr*x17 + ke*x12 + ke*x2
+            + ke*x3 + ke*x9 + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x35 + me*x37 + x11*x15
+            + x16*x18 + x18*x30 + x19*x29 + x24*x4 + x29*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x35 + ce*x37 + ke*x13 + ke*x14 + ke*x20 + ke*x22
+            + ke*x23 + ke*x25 + ke*x28 + ksr*x17 + me*x38 + me*x39 + me*x40 + x15*x24 + x16*x29
+            + x29*x30
+    )
     P5 = ce*x38 + ce*x39 + ce*x40 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x35 + ke*x37
     P6 = ke*x38 + ke*x39 + ke*x40
     Q0 = x0
@@ -507,10 +836,12 @@ def crossing_coeffs(g, p):
     Q2 = x13 + x14 + x20 + x22 + x23 + x25 + x28
     Q3 = x31 + x32 + x33 + x34 + x35 + x37
     Q4 = x38 + x39 + x40
+    # intermediate terms (4)
     x41 = 2*P0
     x42 = g**2
     x43 = 2*P2
     x44 = 2*x42
+    # outputs
     c[0] = P0**2
     c[1] = P1**2 - P2*x41
     c[2] = -2*P1*P3 + P2**2 + P4*x41 - Q0**2*x42
@@ -523,6 +854,7 @@ def crossing_coeffs(g, p):
 
 def matrices(p):
     """M, C, K, Kd and b of M q'' + C q' + K q + g Kd q(t - tau) = b u."""
+    # inputs
     Lf = float(p[0])
     Lr = float(p[1])
     Le = float(p[2])
@@ -540,6 +872,7 @@ def matrices(p):
     K = np.zeros((3, 3))
     Kd = np.zeros((3, 3))
     b = np.zeros(3)
+    # intermediate terms (10)
     x0 = -ce
     x1 = Lf*ce
     x2 = Lf*csf - Lr*csr
@@ -550,6 +883,7 @@ def matrices(p):
     x7 = Lf*ke
     x8 = Lf*ksf - Lr*ksr
     x9 = Le*ke
+    # outputs
     M[0, 0] = me
     M[1, 1] = mc
     M[2, 2] = Ic
@@ -582,6 +916,7 @@ def matrices(p):
 
 def first_order(g, p):
     """A0, A1, B of y' = A0 y + A1 y(t - tau) + B u, y = [q, q'] (A1 includes g)."""
+    # inputs
     Lf = float(p[0])
     Lr = float(p[1])
     Le = float(p[2])
@@ -597,6 +932,7 @@ def first_order(g, p):
     A0 = np.zeros((6, 6))
     A1 = np.zeros((6, 6))
     B = np.zeros(6)
+    # intermediate terms (13)
     x0 = 1/me
     x1 = ke*x0
     x2 = ce*x0
@@ -610,6 +946,7 @@ def first_order(g, p):
     x10 = Lf**2
     x11 = Lr**2
     x12 = Le*ce
+    # outputs
     A0[0, 3] = 1.0
     A0[1, 4] = 1.0
     A0[2, 5] = 1.0
@@ -646,6 +983,7 @@ def first_order(g, p):
 @njit(cache=True)
 def rhs(y, yd, u, g, p, out):
     """Write y' = A0 y + A1 y(t - tau) + B u into out; yd is the delayed state y(t - tau)."""
+    # inputs
     Lf = p[0]
     Lr = p[1]
     Le = p[2]
@@ -658,6 +996,7 @@ def rhs(y, yd, u, g, p, out):
     ce = p[9]
     csf = p[10]
     csr = p[11]
+    # intermediate terms (12)
     x0 = 1/me
     x1 = yd[0]*g
     x2 = Lf*ke
@@ -670,17 +1009,28 @@ def rhs(y, yd, u, g, p, out):
     x9 = Le*ce
     x10 = Lf**2
     x11 = Lr**2
+    # outputs
     out[0] = y[3]
     out[1] = y[4]
     out[2] = y[5]
-    out[3] = -y[0]*ke*x0 + y[1]*ke*x0 - y[2]*x0*x2 - y[3]*ce*x0 + y[4]*ce*x0 - y[5]*x0*x3 + u*x0 - x0*x1
-    out[4] = y[0]*ke*x4 + y[1]*x4*(-ke - ksf - ksr) + y[2]*x4*(x2 + x5) + y[3]*ce*x4 + y[4]*x4*(-ce - csf - csr) + y[5]*x4*(x3 + x6) + x1*x4
-    out[5] = -Le*x1*x7 - y[0]*x7*x8 + y[1]*x7*(x5 + x8) + y[2]*x7*(-Le*x2 - ksf*x10 - ksr*x11) - y[3]*x7*x9 + y[4]*x7*(x6 + x9) + y[5]*x7*(-Le*x3 - csf*x10 - csr*x11)
+    out[3] = (
+            -y[0]*ke*x0 + y[1]*ke*x0 - y[2]*x0*x2 - y[3]*ce*x0 + y[4]*ce*x0 - y[5]*x0*x3 + u*x0
+            - x0*x1
+    )
+    out[4] = (
+            y[0]*ke*x4 + y[1]*x4*(-ke - ksf - ksr) + y[2]*x4*(x2 + x5) + y[3]*ce*x4 + y[4]*x4*(-ce
+            - csf - csr) + y[5]*x4*(x3 + x6) + x1*x4
+    )
+    out[5] = (
+            -Le*x1*x7 - y[0]*x7*x8 + y[1]*x7*(x5 + x8) + y[2]*x7*(-Le*x2 - ksf*x10 - ksr*x11)
+            - y[3]*x7*x9 + y[4]*x7*(x6 + x9) + y[5]*x7*(-Le*x3 - csf*x10 - csr*x11)
+    )
     return out
 
 
 def output_matrix(p):
     """Output k is d^ORDER[k]/dt^ORDER[k] of (row k of this matrix) . q."""
+    # inputs
     Lf = float(p[0])
     Lr = float(p[1])
     Le = float(p[2])
@@ -694,6 +1044,7 @@ def output_matrix(p):
     csf = float(p[10])
     csr = float(p[11])
     O = np.zeros((5, 3))
+    # outputs
     O[0, 1] = 1.0
     O[1, 2] = 1.0
     O[2, 0] = 1.0
@@ -704,6 +1055,7 @@ def output_matrix(p):
 
 def transfer_coeffs(p):
     """Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q)."""
+    # inputs
     Lf = float(p[0])
     Lr = float(p[1])
     Le = float(p[2])
@@ -718,6 +1070,7 @@ def transfer_coeffs(p):
     csr = float(p[11])
     NP = np.zeros((5, 6))
     NQ = np.zeros((5, 6))
+    # intermediate terms (43)
     x0 = Ic*ce
     x1 = Lf**2
     x2 = csf*x1
@@ -761,6 +1114,7 @@ def transfer_coeffs(p):
     x40 = -x21
     x41 = Lf*csf - x24 - x26 - x6
     x42 = Lf*ksf - x13 - x29 - x30
+    # outputs
     NP[0, 2] = x0
     NP[0, 3] = x9
     NP[0, 4] = x17
@@ -771,8 +1125,14 @@ def transfer_coeffs(p):
     NP[1, 5] = x35
     NP[2, 1] = Ic*mc
     NP[2, 2] = Ic*csf + Ic*csr + Lf*x22 + mc*x2 + mc*x5 + x0
-    NP[2, 3] = Ic*ksf + Ic*ksr + Lf*x25 + Lf*x27 + Lf*x7 + csf*x5 + csr*x2 + mc*x10 + mc*x12 + x26*x36 + x8
-    NP[2, 4] = Lf*x14 + Lf*x15 + Lf*x31 + Lf*x32 + csf*x12 + csr*x10 + ksf*x5 + ksr*x2 + x16 + x26*x37 + x30*x36
+    NP[2, 3] = (
+            Ic*ksf + Ic*ksr + Lf*x25 + Lf*x27 + Lf*x7 + csf*x5 + csr*x2 + mc*x10 + mc*x12 + x26*x36
+            + x8
+    )
+    NP[2, 4] = (
+            Lf*x14 + Lf*x15 + Lf*x31 + Lf*x32 + csf*x12 + csr*x10 + ksf*x5 + ksr*x2 + x16 + x26*x37
+            + x30*x36
+    )
     NP[2, 5] = Lf*x18 + Lf*x34 + ksf*x12 + ksr*x10 + x19 + x30*x37
     NP[3, 0] = x0
     NP[3, 1] = x9
@@ -798,14 +1158,14 @@ def transfer_coeffs(p):
 
 
 def transfer(s, g, tau, p, out):
-    """Write every output's transfer function to the excitation at complex s into out (complex); nan at a pole."""
+    """Write each output's transfer function at complex s into out (complex); nan at a pole."""
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
     return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)
 
 
 def frf(w, g, tau, p):
-    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole on the axis."""
+    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole."""
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
     return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)

@@ -49,10 +49,12 @@ Q_PRETTY = ('1',)
 
 def char_coeffs(p):
     """Coefficients of P(s) and Q(s), highest degree first: det A = P + g e^{-s tau} Q."""
+    # inputs
     zeta = float(p[0])
     wn = float(p[1])
     P = np.zeros(3)
     Q = np.zeros(1)
+    # outputs
     P[0] = 1.0
     P[1] = 2*wn*zeta
     P[2] = wn**2
@@ -63,13 +65,16 @@ def char_coeffs(p):
 @njit(cache=True)
 def char_det(s, g, tau, p):
     """Characteristic function det A(s) = P(s) + g e^{-s tau} Q(s) at complex s."""
+    # inputs
     zeta = p[0]
     wn = p[1]
     E = g * cmath.exp(-s * tau)
+    # coefficients (4)
     P0 = 1.0
     P1 = 2*wn*zeta
     P2 = wn**2
     Q0 = 1.0
+    # outputs
     D = E*Q0 + P2 + s*(P0*s + P1)
     return D
 
@@ -77,15 +82,19 @@ def char_det(s, g, tau, p):
 @njit(cache=True)
 def char_det_ds(s, g, tau, p):
     """det A(s) and its derivative d/ds at complex s (for Newton's method)."""
+    # inputs
     zeta = p[0]
     wn = p[1]
     E = g * cmath.exp(-s * tau)
+    # coefficients (4)
     P0 = 1.0
     P1 = 2*wn*zeta
     P2 = wn**2
     Q0 = 1.0
+    # intermediate terms (2)
     x0 = E*Q0
     x1 = P0*s
+    # outputs
     D = P2 + s*(P1 + x1) + x0
     dD = P1 - tau*x0 + 2*x1
     return D, dD
@@ -94,12 +103,15 @@ def char_det_ds(s, g, tau, p):
 @njit(cache=True)
 def re_im(w, p):
     """Real polynomials PR, PI, QR, QI of P(i w) = PR + i PI and Q(i w) = QR + i QI, w in rad/s."""
+    # inputs
     zeta = p[0]
     wn = p[1]
+    # coefficients (4)
     P0 = 1.0
     P1 = 2*wn*zeta
     P2 = wn**2
     Q0 = 1.0
+    # outputs
     PR = -P0*w**2 + P2
     PI = P1*w
     QR = Q0
@@ -110,13 +122,17 @@ def re_im(w, p):
 @njit(cache=True)
 def cos_sin(g, w, p):
     """F1, F2 of the paper's eq. (5): on a crossing, cos(w tau) = F1 and sin(w tau) = F2."""
+    # inputs
     zeta = p[0]
     wn = p[1]
+    # coefficients (4)
     P0 = 1.0
     P1 = 2*wn*zeta
     P2 = wn**2
     Q0 = 1.0
+    # intermediate terms (1)
     x0 = 1/(Q0*g)
+    # outputs
     F1 = -x0*(-P0*w**2 + P2)
     F2 = P1*w*x0
     return F1, F2
@@ -125,13 +141,16 @@ def cos_sin(g, w, p):
 @njit(cache=True)
 def crossing_coeffs(g, p):
     """Coefficients in z = w^2 of |P(i w)|^2 - g^2 |Q(i w)|^2, highest degree first."""
+    # inputs
     zeta = p[0]
     wn = p[1]
     c = np.zeros(3)
+    # coefficients (4)
     P0 = 1.0
     P1 = 2*wn*zeta
     P2 = wn**2
     Q0 = 1.0
+    # outputs
     c[0] = P0**2
     c[1] = -2*P0*P2 + P1**2
     c[2] = P2**2 - Q0**2*g**2
@@ -140,6 +159,7 @@ def crossing_coeffs(g, p):
 
 def matrices(p):
     """M, C, K, Kd and b of M q'' + C q' + K q + g Kd q(t - tau) = b u."""
+    # inputs
     zeta = float(p[0])
     wn = float(p[1])
     M = np.zeros((1, 1))
@@ -147,6 +167,7 @@ def matrices(p):
     K = np.zeros((1, 1))
     Kd = np.zeros((1, 1))
     b = np.zeros(1)
+    # outputs
     M[0, 0] = 1.0
     C[0, 0] = 2*wn*zeta
     K[0, 0] = wn**2
@@ -157,11 +178,13 @@ def matrices(p):
 
 def first_order(g, p):
     """A0, A1, B of y' = A0 y + A1 y(t - tau) + B u, y = [q, q'] (A1 includes g)."""
+    # inputs
     zeta = float(p[0])
     wn = float(p[1])
     A0 = np.zeros((2, 2))
     A1 = np.zeros((2, 2))
     B = np.zeros(2)
+    # outputs
     A0[0, 1] = 1.0
     A0[1, 0] = -wn**2
     A0[1, 1] = -2*wn*zeta
@@ -174,8 +197,10 @@ def first_order(g, p):
 @njit(cache=True)
 def rhs(y, yd, u, g, p, out):
     """Write y' = A0 y + A1 y(t - tau) + B u into out; yd is the delayed state y(t - tau)."""
+    # inputs
     zeta = p[0]
     wn = p[1]
+    # outputs
     out[0] = y[1]
     out[1] = -y[0]*wn**2 - 2*y[1]*wn*zeta - yd[0]*g + u
     return out
@@ -183,9 +208,11 @@ def rhs(y, yd, u, g, p, out):
 
 def output_matrix(p):
     """Output k is d^ORDER[k]/dt^ORDER[k] of (row k of this matrix) . q."""
+    # inputs
     zeta = float(p[0])
     wn = float(p[1])
     O = np.zeros((2, 1))
+    # outputs
     O[0, 0] = 1.0
     O[1, 0] = 1.0
     return O
@@ -193,24 +220,26 @@ def output_matrix(p):
 
 def transfer_coeffs(p):
     """Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q)."""
+    # inputs
     zeta = float(p[0])
     wn = float(p[1])
     NP = np.zeros((2, 3))
     NQ = np.zeros((2, 3))
+    # outputs
     NP[0, 2] = 1.0
     NP[1, 0] = 1.0
     return NP, NQ
 
 
 def transfer(s, g, tau, p, out):
-    """Write every output's transfer function to the excitation at complex s into out (complex); nan at a pole."""
+    """Write each output's transfer function at complex s into out (complex); nan at a pole."""
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
     return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)
 
 
 def frf(w, g, tau, p):
-    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole on the axis."""
+    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole."""
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
     return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)

@@ -241,6 +241,32 @@ def test_load_model_checks_the_module(monkeypatch):
         loader.load_model("oscillator")
 
 
+def test_generated_bodies_are_sectioned_and_wrapped():
+    """No generated line is longer than 130 characters; compiled bodies read inputs, intermediate terms, outputs."""
+    for path in (ROOT / "generated").glob("*.py"):
+        text = path.read_text()
+        longest = max(len(line) for line in text.splitlines())
+        assert longest <= 130, (path.name, longest)
+    body = (ROOT / "generated" / "halfcar.py").read_text().split("def char_det_ds(")[1].split("\ndef ")[0]
+    heads = [line.strip() for line in body.splitlines() if line.strip().startswith("# ")]
+    assert heads[0] == "# inputs" and heads[-1] == "# outputs"
+    assert any(h.startswith("# intermediate terms (") for h in heads)
+    assert "    Lf = p[" in body
+
+
+def test_wrapping_changes_only_whitespace():
+    """A wrapped expression evaluates to the same float, bit for bit, as the one-line text."""
+    from halfcar_sym.codegen.kernel import wrap
+
+    text = " + ".join(f"{k}.25*x**{k % 5} - {k}.5/x" for k in range(60))
+    lines = wrap("    y = ", text, width=60)
+    assert len(lines) > 3 and max(len(line) for line in lines) <= 60
+    x = 1.37
+    scope: dict = {"x": x}
+    exec("\n".join(line[4:] for line in lines), scope)
+    assert scope["y"] == eval(text, {"x": x})
+
+
 def test_kernels_agree_with_jit_disabled():
     """The kernels run as plain Python (NUMBA_DISABLE_JIT=1) give the same numbers."""
     code = (

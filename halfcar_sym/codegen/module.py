@@ -16,7 +16,7 @@ import re
 import sympy as sp
 
 from halfcar_sym import runtime
-from halfcar_sym.codegen.kernel import Kernel
+from halfcar_sym.codegen.kernel import INDENT, WIDTH, Kernel
 from halfcar_sym.codegen.printer import KernelPrinter
 from halfcar_sym.definitions.base import Model
 from halfcar_sym.symbolic.characteristic import (
@@ -214,7 +214,7 @@ def _wrappers() -> list[Kernel]:
         Kernel(
             "transfer",
             ("s", "g", "tau", "p", "out"),
-            "Write every output's transfer function to the excitation at complex s into out (complex); nan at a pole.",
+            "Write each output's transfer function at complex s into out (complex); nan at a pole.",
             before=coeffs,
             after=["return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)"],
             jit=False,
@@ -222,7 +222,7 @@ def _wrappers() -> list[Kernel]:
         Kernel(
             "frf",
             ("w", "g", "tau", "p"),
-            "Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole on the axis.",
+            "Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole.",
             before=coeffs,
             after=["return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)"],
             jit=False,
@@ -234,9 +234,30 @@ def _pretty(expr: sp.Expr) -> str:
     return sp.pretty(expr, use_unicode=False, wrap_line=False)
 
 
+def _string(text: str, indent: str) -> list[str]:
+    """A string literal as lines of implicitly concatenated pieces, each under ``WIDTH`` characters."""
+    step = WIDTH - len(indent) - 10
+    pieces = [text[k : k + step] for k in range(0, len(text), step)] or [""]
+    if len(pieces) == 1:
+        return [indent + repr(text)]
+    return [indent + "("] + [indent + INDENT + repr(piece) for piece in pieces] + [indent + ")"]
+
+
+def _tuple(items: list) -> str:
+    """A tuple literal: on one line if short, else one item a line (long strings split)."""
+    text = repr(tuple(items))
+    if len(text) <= WIDTH - 25:
+        return text
+    lines = ["("]
+    for item in items:
+        item_lines = _string(item, INDENT) if isinstance(item, str) else [INDENT + repr(item)]
+        item_lines[-1] += ","
+        lines += item_lines
+    return "\n".join(lines + [")"])
+
+
 def _metadata(model: Model, ls: LinearSystem, ch: Characteristic) -> str:
-    def tup(items: list) -> str:
-        return repr(tuple(items))
+    tup = _tuple
 
     pars = model.parameters
     lines = [
@@ -304,6 +325,6 @@ def render(model: Model, source: str) -> str:
     kernels = _kernels(ls, ch, fo)
     for k in kernels:
         if "p" in k.args:  # plain-Python kernels compute on Python floats (several times faster than numpy scalars)
-            k.before = [f"{name} = p[{i}]" if k.jit else f"{name} = float(p[{i}])" for i, name in params] + k.before
+            k.inputs = [f"{name} = p[{i}]" if k.jit else f"{name} = float(p[{i}])" for i, name in params]
     body = "\n\n".join(k.render(printer) for k in kernels + _wrappers())
     return header + _metadata(model, ls, ch) + "\n\n" + body
