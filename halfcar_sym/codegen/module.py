@@ -83,26 +83,24 @@ def _parameter_names(model: Model) -> dict[sp.Symbol, str]:
     return names
 
 
-def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kernel]:
-    n = ls.M.shape[0]
-    n_out = len(ls.orders)
+def _coefficients(ch: Characteristic) -> tuple[list[sp.Symbol], list[sp.Symbol], list[tuple[str, sp.Expr]]]:
+    """Symbols ``P0, P1, ...`` and ``Q0, ...`` of the coefficients (highest first) and the lines computing them."""
+    Pc, Qc = _coefficient_symbols("P", len(ch.P)), _coefficient_symbols("Q", len(ch.Q))
+    return Pc, Qc, _coefficient_lines(Pc, ch.P) + _coefficient_lines(Qc, ch.Q)
+
+
+def _derivative(c: list[sp.Symbol]) -> sp.Expr:
+    """Horner form in ``s`` of the derivative of the polynomial with coefficients ``c`` (highest first)."""
+    n = len(c)
+    return horner([x * (n - 1 - k) for k, x in enumerate(c[:-1])], s) if n > 1 else sp.Integer(0)
+
+
+def _determinant_kernels(ch: Characteristic) -> list[Kernel]:
+    """``char_coeffs``, ``char_det`` and ``char_det_ds``: det A = P + g e^{-s tau} Q and its derivative."""
     nP, nQ = len(ch.P), len(ch.Q)
-    Pc, Qc = _coefficient_symbols("P", nP), _coefficient_symbols("Q", nQ)
-    coeff_lines = _coefficient_lines(Pc, ch.P) + _coefficient_lines(Qc, ch.Q)
+    Pc, Qc, coeff_lines = _coefficients(ch)
     P_s, Q_s = horner(Pc, s), horner(Qc, s)
-    dP_s = horner([c * (nP - 1 - k) for k, c in enumerate(Pc[:-1])], s) if nP > 1 else sp.Integer(0)
-    dQ_s = horner([c * (nQ - 1 - k) for k, c in enumerate(Qc[:-1])], s) if nQ > 1 else sp.Integer(0)
-    pr, pi = on_imaginary_axis(Pc)
-    qr, qi = on_imaginary_axis(Qc)
-    f1, f2 = cos_sin(Pc, Qc)
-    crossing = crossing_polynomial(Pc, Qc)
-    n_num = max(max(len(c) for c in ch.numerators_P), max(len(c) for c in ch.numerators_Q))
-    NP = [_pad(c, n_num) for c in ch.numerators_P]
-    NQ = [_pad(c, n_num) for c in ch.numerators_Q]
-    ysym = sp.Matrix([sp.Symbol(f"_y{i}") for i in range(2 * n)])
-    ydsym = sp.Matrix([sp.Symbol(f"_yd{i}") for i in range(2 * n)])
-    u = sp.Symbol("u")
-    rhs = fo.A0 * ysym + fo.A1 * ydsym + fo.B * u
+    dP_s, dQ_s = _derivative(Pc), _derivative(Qc)
     return [
         Kernel(
             "char_coeffs",
@@ -129,6 +127,17 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             before=["E = g * cmath.exp(-s * tau)"],
             after=["return D, dD"],
         ),
+    ]
+
+
+def _imaginary_axis_kernels(ch: Characteristic) -> list[Kernel]:
+    """The oracles on s = i w: ``re_im``, ``cos_sin`` (the paper's eq. (5)) and ``crossing_coeffs``."""
+    Pc, Qc, coeff_lines = _coefficients(ch)
+    pr, pi = on_imaginary_axis(Pc)
+    qr, qi = on_imaginary_axis(Qc)
+    f1, f2 = cos_sin(Pc, Qc)
+    crossing = crossing_polynomial(Pc, Qc)
+    return [
         Kernel(
             "re_im",
             ("w", "p"),
@@ -151,6 +160,17 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             before=[f"c = np.zeros({len(crossing)})"],
             after=["return c"],
         ),
+    ]
+
+
+def _system_kernels(ls: LinearSystem, fo: FirstOrder) -> list[Kernel]:
+    """``matrices``, ``first_order``, ``rhs`` and ``output_matrix``: the equations of motion in time."""
+    n = ls.M.shape[0]
+    n_out = len(ls.orders)
+    ysym = sp.Matrix([sp.Symbol(f"_y{i}") for i in range(2 * n)])
+    ydsym = sp.Matrix([sp.Symbol(f"_yd{i}") for i in range(2 * n)])
+    rhs = fo.A0 * ysym + fo.A1 * ydsym + fo.B * sp.Symbol("u")
+    return [
         Kernel(
             "matrices",
             ("p",),
@@ -192,19 +212,32 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             after=["return O"],
             jit=False,
         ),
-        Kernel(
-            "transfer_coeffs",
-            ("p",),
-            "Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q).",
-            [
-                [(f"NP[{k}, {j}]", c) for k, row in enumerate(NP) for j, c in enumerate(row) if c != 0]
-                + [(f"NQ[{k}, {j}]", c) for k, row in enumerate(NQ) for j, c in enumerate(row) if c != 0]
-            ],
-            before=[f"NP = np.zeros(({n_out}, {n_num}))", f"NQ = np.zeros(({n_out}, {n_num}))"],
-            after=["return NP, NQ"],
-            jit=False,
-        ),
     ]
+
+
+def _transfer_kernel(ls: LinearSystem, ch: Characteristic) -> Kernel:
+    """``transfer_coeffs``: the numerators of every output's transfer function, padded to one length."""
+    n_out = len(ls.orders)
+    n_num = max(max(len(c) for c in ch.numerators_P), max(len(c) for c in ch.numerators_Q))
+    NP = [_pad(c, n_num) for c in ch.numerators_P]
+    NQ = [_pad(c, n_num) for c in ch.numerators_Q]
+    return Kernel(
+        "transfer_coeffs",
+        ("p",),
+        "Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q).",
+        [
+            [(f"NP[{k}, {j}]", c) for k, row in enumerate(NP) for j, c in enumerate(row) if c != 0]
+            + [(f"NQ[{k}, {j}]", c) for k, row in enumerate(NQ) for j, c in enumerate(row) if c != 0]
+        ],
+        before=[f"NP = np.zeros(({n_out}, {n_num}))", f"NQ = np.zeros(({n_out}, {n_num}))"],
+        after=["return NP, NQ"],
+        jit=False,
+    )
+
+
+def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kernel]:
+    """Every model-specific kernel, in the order of the module."""
+    return _determinant_kernels(ch) + _imaginary_axis_kernels(ch) + _system_kernels(ls, fo) + [_transfer_kernel(ls, ch)]
 
 
 def _wrappers() -> list[Kernel]:
