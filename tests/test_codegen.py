@@ -267,6 +267,23 @@ def test_wrapping_changes_only_whitespace():
     assert scope["y"] == eval(text, {"x": x})
 
 
+def test_runtime_and_contract_import_no_sympy():
+    """``halfcar_sym.runtime`` imports cmath, numpy and numba only; loading a model pulls in no SymPy."""
+    import ast
+
+    tree = ast.parse((ROOT / "halfcar_sym" / "runtime.py").read_text())
+    imports = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    imports |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    assert imports <= {"__future__", "cmath", "numpy", "numba"}, imports
+    code = (
+        "import sys; from halfcar_sym import load_model\n"
+        "for name in ('halfcar', 'halfcar-paper', 'oscillator'): load_model(name)\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'sympy'))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.strip() == "[]"
+
+
 def test_kernels_agree_with_jit_disabled():
     """The kernels run as plain Python (NUMBA_DISABLE_JIT=1) give the same numbers."""
     code = (
