@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import ModuleType
@@ -116,12 +117,18 @@ def check_module(module: ModuleType) -> None:
                 raise ModelError(f"{where}: {name} has {len(getattr(m, name))} entries for {n} {what}s")
 
 
+#: Modules already checked (a sweep loads a model many times; the check costs ~0.5 ms).
+_CHECKED: weakref.WeakSet[ModuleType] = weakref.WeakSet()
+
+
 def load_model(name: str = DEFAULT_MODEL) -> Model:
     """The generated model called ``name`` (e.g. ``halfcar``, ``halfcar-paper``, ``oscillator``), checked."""
     if name not in MODELS:
         raise ModelError(f"unknown model {name!r} (known: {', '.join(MODELS)})")
     module = importlib.import_module(f"halfcar_sym.generated.{MODELS[name]}")
-    check_module(module)
+    if module not in _CHECKED:
+        check_module(module)
+        _CHECKED.add(module)
     return Model(name, module)
 
 
