@@ -13,6 +13,7 @@ import sympy as sp
 from bench.timing import best
 from halfcar_sym import load_model
 from halfcar_sym.definitions import definitions
+from halfcar_sym.report import paper
 from halfcar_sym.response.objective import PEAK_REFINE_POINTS, Objective, ObjectiveSpec, rms_over_band
 from halfcar_sym.response.optimise import SearchSettings, optimise
 from halfcar_sym.symbolic.characteristic import E, s
@@ -20,6 +21,11 @@ from halfcar_sym.symbolic.matrices import linear_system
 
 MODEL_NAME = "halfcar"
 POINT = (-120000.0, 0.035)
+
+
+def paper_spec(norm: str) -> ObjectiveSpec:
+    """The paper's eq. (7) under ``norm``, as ``halfcar optimise`` uses it for the half-car models."""
+    return ObjectiveSpec(norm=norm, omega0=paper.OMEGA, outputs=paper.OBJECTIVE_OUTPUTS, weights=paper.WEIGHTS)
 
 
 def _lambdified_transfers(name: str):
@@ -31,7 +37,7 @@ def _lambdified_transfers(name: str):
     det = sp.expand(A.det(method="berkowitz"))
     adj_b = A.adjugate(method="berkowitz") * system.b
     names = [o.name for o in model.outputs]
-    rows = [system.outputs[names.index(n), :] for n in ("body_displacement", "pitch_angle")]
+    rows = [system.outputs[names.index(n), :] for n in paper.OBJECTIVE_OUTPUTS]
     exprs = [sp.expand((row * adj_b)[0]) / det for row in rows]
     exprs = [e.subs(E, g * sp.exp(-s * tau)) for e in exprs]
     args = [s, g, tau, *(par.symbol for par in model.parameters)]
@@ -80,7 +86,7 @@ def main() -> None:
     model = load_model(MODEL_NAME)
     p = model.parameters()
     for norm in ("peak", "rms"):
-        spec = ObjectiveSpec(norm=norm)
+        spec = paper_spec(norm)
         ours, base = Objective(model, p, spec), LambdifyObjective(MODEL_NAME, p, spec)
         ours(*POINT)
         rel = abs(ours(*POINT) - base(*POINT)) / abs(base(*POINT))
@@ -91,13 +97,13 @@ def main() -> None:
         m = load_model(name)
         pm = m.parameters()
         for norm in ("peak", "rms", "at"):
-            spec = ObjectiveSpec(norm=norm)
+            spec = paper_spec(norm)
             result = optimise(m, pm, spec, SearchSettings())  # compiles and warms every kernel
             t = best(lambda m=m, pm=pm, spec=spec: optimise(m, pm, spec, SearchSettings()))
             sr = result.search
             print(f"optimise {name} --norm {norm}: {t:.2f} s (target < 2 s); "
-                  f"{sr['objective_evaluations']} objective evaluations, {sr['unstable_count_calls']} margin checks, "
-                  f"{sr['interval_calls']} interval scans; g = {result.gain:.6g} N/m, tau = {result.delay:.6g} s, "
+                  f"{sr.objective_evaluations} objective evaluations, {sr.unstable_count_calls} margin checks, "
+                  f"{sr.interval_calls} interval scans; g = {result.gain:.6g} N/m, tau = {result.delay:.6g} s, "
                   f"J = {result.objective:.5g}")
     cmd = [sys.executable, "-m", "halfcar_sym.cli", "optimise", "--json"]
     subprocess.run(cmd, capture_output=True, check=True)

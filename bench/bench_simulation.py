@@ -38,7 +38,7 @@ def _cold_warm() -> tuple[float, float, int]:
         "from halfcar_sym import load_model\n"
         "from halfcar_sym.timedomain.simulate import simulate\n"
         "m = load_model('halfcar'); p = m.parameters()\n"
-        "t1 = time.perf_counter(); simulate(m, p, -155000.0, 0.02); print(time.perf_counter() - t1)\n"
+        "t1 = time.perf_counter(); simulate(m, p, -155000.0, 0.02, 5.0, 300.0, 50.0); print(time.perf_counter() - t1)\n"
     )
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_DEBUG_CACHE="1")
@@ -128,10 +128,10 @@ def main() -> None:
         t0 = time.perf_counter()
         ref = np.sqrt(method_of_steps(A0, A1, B, tau, T_END, FORCE, OMEGA, Cy, Cd).mean_square)
         t_scipy = time.perf_counter() - t0
-        simulate(model, p, g, tau)  # compiled / loaded from the cache
-        run = simulate(model, p, g, tau)
+        simulate(model, p, g, tau, T_END, FORCE, OMEGA)  # compiled / loaded from the cache
+        run = simulate(model, p, g, tau, T_END, FORCE, OMEGA)
         err = _rel(run.rms, ref)
-        best, median = best_and_median(lambda g=g, tau=tau: simulate(model, p, g, tau), 30)
+        best, median = best_and_median(lambda g=g, tau=tau: simulate(model, p, g, tau, T_END, FORCE, OMEGA), 30)
         raw, _ = best_and_median(
             lambda A0=A0, A1=A1, B=B, tau=tau: integrate(A0, A1, B, tau, T_END, FORCE, OMEGA, Cy, Cd, out_t), 30
         )

@@ -1,7 +1,9 @@
 """``halfcar``: the command-line front door; each subcommand lives in ``halfcar_sym.cli``.
 
 Every command is a thin layer over the Python API.  Bad input prints one
-line on stderr and exits 2; a simulation that diverges exits 3.
+line on stderr and exits 2; a simulation that diverges exits 3.  A library
+message that starts with an argument name is printed with the command's
+option of that name (``gain_bounds`` becomes ``--gain-bounds``).
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ import importlib
 import sys
 
 from halfcar_sym import __version__
-from halfcar_sym.cli.common import OneLineParser
+from halfcar_sym.cli.common import OneLineParser, in_option_terms
 from halfcar_sym.core.errors import HalfcarError
 
 #: Subcommand modules in ``halfcar_sym.cli``, in help order.
@@ -40,6 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     for name in COMMANDS:
         importlib.import_module(f"halfcar_sym.cli.{name}").register(sub)
+    for command in sub.choices.values():
+        command.set_defaults(option_strings=command.option_strings())
     return parser
 
 
@@ -50,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.run(args) or 0)
     except HalfcarError as exc:
-        print(f"halfcar {args.command}: error: {exc}", file=sys.stderr)
+        print(f"halfcar {args.command}: error: {in_option_terms(exc, args.option_strings)}", file=sys.stderr)
         return exc.exit_code
     except BrokenPipeError:
         sys.stderr.close()

@@ -10,19 +10,7 @@ from __future__ import annotations
 import argparse
 
 from halfcar_sym.cli.common import add_json_option, add_model_options, model_and_params, print_json
-
-
-def coefficients(model, p) -> dict:
-    """Numeric (and stored symbolic) coefficients of ``P`` and ``Q``, highest degree first."""
-    k = model.kernels
-    P, Q = k.char_coeffs(p)
-    return {
-        "model": model.name,
-        "params": model.as_dict(p),
-        "P": P.tolist(),
-        "Q": Q.tolist(),
-        "degree": {"P": k.DEGREE_P, "Q": k.DEGREE_Q},
-    }
+from halfcar_sym.stability.coefficients import coefficients
 
 
 def _print_poly(name: str, values: list[float], symbolic: tuple[str, ...] | None, power_name: str = "s") -> None:
@@ -38,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     """Print the coefficients (or JSON)."""
     model, p = model_and_params(args)
     k = model.kernels
-    result = coefficients(model, p)
+    result = coefficients(model, p).as_json()
     if args.json:
         if args.symbolic:
             result["symbolic"] = {

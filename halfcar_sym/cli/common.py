@@ -1,4 +1,10 @@
-"""Options and helpers shared by every subcommand."""
+"""Options and helpers shared by every subcommand.
+
+The paper's choices are the commands' defaults for the paper's models
+(``halfcar_sym.report.paper.MODELS``): the objective of its eq. (7) and its
+published point.  For any other model the objective defaults to the
+library's (every displacement output, equal weights) and no point is marked.
+"""
 
 from __future__ import annotations
 
@@ -11,9 +17,14 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from halfcar_sym.core.errors import DisagreementError, HalfcarError
+from halfcar_sym.core.errors import DisagreementError, HalfcarError, InputError, ModelError
 from halfcar_sym.core.loader import DEFAULT_MODEL, Model, load_model, model_names
 from halfcar_sym.core.params import ParameterError, load_toml, parse_assignments
+from halfcar_sym.report import paper
+from halfcar_sym.response.frf import DEFAULT_BAND_HZ, DEFAULT_POINTS
+
+#: Library argument names whose option is named differently.
+OPTION_OF_ARGUMENT = {"omega0": "--omega"}
 
 
 class CliError(HalfcarError):
@@ -45,6 +56,26 @@ class OneLineParser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
+    def option_strings(self) -> frozenset[str]:
+        """Every option string of this parser (``--gain``, ``-h``, ...)."""
+        return frozenset(s for action in self._actions for s in action.option_strings)
+
+
+def in_option_terms(error: HalfcarError, options: frozenset[str]) -> str:
+    """The message of ``error``, its leading argument name replaced by the option of that name.
+
+    Library messages on bad input start with the argument they are about
+    (``gain_bounds 5 1: need finite LO < HI``); on the command line that is the
+    option ``--gain-bounds``.  Only input errors are rewritten, model errors
+    (``model X has no output ...``) are not, and only when the command has the option.
+    """
+    message = str(error)
+    word = re.match(r"[a-z][a-z0-9_]*(?=[ :]|$)", message)
+    if not isinstance(error, InputError) or isinstance(error, ModelError) or word is None:
+        return message
+    option = OPTION_OF_ARGUMENT.get(word.group(), "--" + word.group().replace("_", "-"))
+    return option + message[word.end():] if option in options else message
+
 
 def add_model_options(parser: argparse.ArgumentParser) -> None:
     """``--model``, ``--param NAME=VALUE`` (repeatable) and ``--params FILE.toml``."""
@@ -53,6 +84,51 @@ def add_model_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--model", default=DEFAULT_MODEL, help=f"model name ({names}; default %(default)s)")
     group.add_argument("--param", action="append", metavar="NAME=VALUE", help="override one parameter (repeatable)")
     group.add_argument("--params", metavar="FILE.toml", help="parameter overrides from a TOML file (--param wins)")
+
+
+def add_point_options(parser: argparse._ActionsContainer, required: bool = True, default: str = "") -> None:
+    """``--gain G`` (in the model's gain unit) and ``--delay T`` (s); ``default`` says what leaving them out means."""
+    tail = f" ({default})" if default else ""
+    parser.add_argument("--gain", type=number, required=required, metavar="G",
+                        help=f"feedback gain g, in the model's gain unit (N/m for the half-car){tail}")
+    parser.add_argument("--delay", type=number, required=required, metavar="T", help=f"feedback delay tau in s{tail}")
+
+
+def add_objective_options(parser: argparse.ArgumentParser) -> None:
+    """``--band LO HI``, ``--points N``, ``--outputs NAME...`` and ``--weights C...`` of the objective J."""
+    lo, hi = DEFAULT_BAND_HZ
+    parser.add_argument("--band", type=number, nargs=2, default=[lo, hi], metavar=("LO", "HI"),
+                        help=f"frequency band in Hz (default {lo:g} {hi:g})")
+    parser.add_argument("--points", type=positive_int, default=DEFAULT_POINTS, metavar="N",
+                        help=f"equally spaced frequencies over the band, ends included (default {DEFAULT_POINTS})")
+    names = " ".join(paper.OBJECTIVE_OUTPUTS)
+    parser.add_argument("--outputs", nargs="+", metavar="NAME",
+                        help=f"outputs whose weighted amplitudes make J (default: {names} for the paper's models, "
+                        "every displacement output otherwise)")
+    weights = " ".join(f"{c:g}" for c in paper.WEIGHTS)
+    parser.add_argument("--weights", type=number, nargs="+", metavar="C",
+                        help=f"weights of those outputs, one each (default: {weights} for the paper's models' "
+                        "default outputs, equal weights summing to 1 otherwise)")
+
+
+def is_paper_model(model: Model) -> bool:
+    """Whether ``model`` is one of the paper's (the commands then default to the paper's choices)."""
+    return model.name in paper.MODELS
+
+
+def objective_terms(
+    model: Model, outputs: list[str] | None = None, weights: list[float] | None = None
+) -> tuple[tuple[str, ...] | None, tuple[float, ...] | None]:
+    """The ``outputs`` and ``weights`` of J from ``--outputs`` and ``--weights`` (``None``: the library's default).
+
+    For the paper's models the default outputs are eq. (7)'s, with its weights unless ``weights`` are given.
+    """
+    outputs = tuple(outputs) if outputs else None
+    weights = tuple(weights) if weights else None
+    if outputs is None and is_paper_model(model):
+        outputs = paper.OBJECTIVE_OUTPUTS
+        weights = weights if weights is not None else paper.WEIGHTS
+    return outputs, weights
 
 
 def add_json_option(parser: argparse.ArgumentParser) -> None:

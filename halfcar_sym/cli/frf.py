@@ -1,7 +1,8 @@
 """``halfcar frf``: amplitude and phase of each displacement output and of the objective, with the passive beside.
 
-Writes ``frf.csv`` and ``frf.png`` (like the paper's Fig. 3) into ``--out``.
-Amplitudes are in SI units per N (m/N, rad/N); dB is ``20 log10`` of that.
+Writes ``frf.csv`` and ``frf.png`` (for the half-car like the paper's Fig. 3)
+into ``--out``.  Amplitudes are in each output's unit per the excitation's
+unit (m/N, rad/N for the half-car); dB is ``20 log10`` of that.
 If ``(g, tau)`` is unstable the closed-loop response is only formal: a
 warning goes to stderr and the JSON has ``"stable": false``.
 """
@@ -15,10 +16,11 @@ import numpy as np
 from halfcar_sym.cli.common import (
     add_json_option,
     add_model_options,
+    add_objective_options,
+    add_point_options,
     check_delay,
     model_and_params,
-    number,
-    positive_int,
+    objective_terms,
     print_json,
     table,
     warn_about_stability,
@@ -26,8 +28,6 @@ from halfcar_sym.cli.common import (
 from halfcar_sym.core import limits
 from halfcar_sym.core.io import check_output_folder, output_folder, save_figure, write_csv
 from halfcar_sym.response.frf import (
-    DEFAULT_BAND_HZ,
-    DEFAULT_POINTS,
     FrequencyResponse,
     amplitude_db,
     displacement_outputs,
@@ -35,16 +35,10 @@ from halfcar_sym.response.frf import (
     frequency_response,
     phase_deg,
 )
-from halfcar_sym.response.objective import DEFAULT_WEIGHTS, OBJECTIVE_OUTPUTS, check_weights, weighted_amplitude
+from halfcar_sym.response.objective import ObjectiveSpec, objective_curve
 from halfcar_sym.stability.feasibility import Feasibility, feasibility
 
 DEFAULT_OUT = "frf"
-
-
-def _objective(resp: FrequencyResponse, weights: tuple[float, float]) -> np.ndarray | None:
-    if not all(n in resp.output_names for n in OBJECTIVE_OUTPUTS):
-        return None
-    return weighted_amplitude(resp.of(OBJECTIVE_OUTPUTS[0]), resp.of(OBJECTIVE_OUTPUTS[1]), weights)
 
 
 def _outputs_json(resp: FrequencyResponse, outputs: tuple[str, ...]) -> dict:
@@ -76,7 +70,7 @@ def _summary(closed, passive, outputs, obj, obj_passive, verdict: Feasibility, u
     for name, a, b in items:
         ka, kb = int(np.nanargmax(a)), int(np.nanargmax(b))
         rows.append([name, f"{a[ka]:.4g}", f"{f[ka]:.3g}", f"{b[kb]:.4g}", f"{f[kb]:.3g}"])
-    head = ["response (SI unit/N)", "peak, feedback", "at Hz", "peak, passive", "at Hz"]
+    head = ["response (per unit of excitation)", "peak, feedback", "at Hz", "peak, passive", "at Hz"]
     state = "stable" if verdict.feasible else "UNSTABLE (closed-loop response only formal)"
     lines = [
         f"g = {closed.gain:g} {unit}, tau = {closed.delay:g} s: {state}; "
@@ -90,21 +84,23 @@ def run(args: argparse.Namespace) -> int:
     """Compute, write CSV and PNG, print the summary (or JSON)."""
     model, p = model_and_params(args)
     tau = check_delay(args.delay)
-    weights = check_weights(tuple(args.weights))
+    terms, weights = objective_terms(model, args.outputs, args.weights)
+    spec = ObjectiveSpec(band_hz=tuple(args.band), outputs=terms, weights=weights, points=args.points)
+    spec = spec.for_model(model)
     limits.frf_points(args.points, "--points")
     f = frequency_grid(tuple(args.band), args.points)
     check_output_folder(args.out, "frf")
     closed = frequency_response(model, p, args.gain, tau, f)
     passive = frequency_response(model, p, 0.0, 0.0, f)
     outputs = displacement_outputs(model)
-    obj, obj_passive = _objective(closed, weights), _objective(passive, weights)
+    obj, obj_passive = objective_curve(closed, spec), objective_curve(passive, spec)
     verdict = feasibility(model, p, args.gain, tau, margin=0.0, strict=True)
     unit = model.kernels.GAIN_UNIT
     warn_about_stability("frf", verdict, unit, "the closed-loop response is only formal")
     from halfcar_sym.plotting.frf import frf_figure  # matplotlib is slow to import: only when drawing
 
     header, columns = _csv_columns(closed, passive, outputs, obj, obj_passive)
-    fig = frf_figure(closed, passive, outputs, obj, obj_passive, weights, verdict.feasible, unit)
+    fig = frf_figure(closed, passive, outputs, obj, obj_passive, spec.formula(), verdict.feasible, unit)
     with output_folder(args.out, "frf") as staged:
         csv_path = staged.final(write_csv(staged.path / "frf.csv", header, columns))
         png_path = staged.final(save_figure(fig, staged.path / "frf.png"))
@@ -114,7 +110,8 @@ def run(args: argparse.Namespace) -> int:
                 "model": model.name,
                 "gain": closed.gain,
                 "delay": closed.delay,
-                "weights": list(weights),
+                "objective_outputs": list(spec.outputs),
+                "weights": list(spec.weights),
                 "frequency_hz": f,
                 "outputs": _outputs_json(closed, outputs),
                 "objective": obj,
@@ -133,22 +130,8 @@ def run(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``frf`` to the subcommands."""
     parser = sub.add_parser("frf", help="frequency response of each output and of the objective, with the passive")
-    parser.add_argument("--gain", type=number, required=True, metavar="G", help="feedback gain g (N/m for a half-car)")
-    parser.add_argument("--delay", type=number, required=True, metavar="T", help="feedback delay tau (s)")
-    lo, hi = DEFAULT_BAND_HZ
-    parser.add_argument(
-        "--band", type=number, nargs=2, default=[lo, hi], metavar=("LO", "HI"),
-        help=f"frequency band in Hz (default {lo:g} {hi:g})",
-    )
-    parser.add_argument(
-        "--points", type=positive_int, default=DEFAULT_POINTS, metavar="N",
-        help=f"equally spaced frequencies over the band, ends included (default {DEFAULT_POINTS})",
-    )
-    c1, c2 = DEFAULT_WEIGHTS
-    parser.add_argument(
-        "--weights", type=number, nargs=2, default=[c1, c2], metavar=("C1", "C2"),
-        help=f"objective weights of |H_Xc| and |H_theta| (default {c1:g} {c2:g})",
-    )
+    add_point_options(parser)
+    add_objective_options(parser)
     parser.add_argument(
         "--out", default=DEFAULT_OUT, metavar="DIR", help="folder for frf.csv and frf.png (default %(default)s)"
     )

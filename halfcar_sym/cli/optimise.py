@@ -1,9 +1,9 @@
 """``halfcar optimise``: the gain and delay that minimise the objective, stable with a margin.
 
 Every root of the optimum has ``Re s <= -A``; the constraint is exact (see
-``halfcar_sym.response.optimise``).  The passive system and the paper's
-published point are evaluated under the same norm.  Exit 3 if no point of
-the bounds is stable with the margin.
+``halfcar_sym.response.optimise``).  The passive system, and a reference point
+(for the paper's models its published point), are evaluated under the same
+norm.  Exit 3 if no point of the bounds is stable with the margin.
 """
 
 from __future__ import annotations
@@ -14,16 +14,18 @@ from halfcar_sym.cli.common import (
     CliError,
     add_json_option,
     add_model_options,
+    add_objective_options,
+    is_paper_model,
     model_and_params,
     non_negative_int,
     number,
-    positive_int,
+    objective_terms,
     print_json,
     table,
 )
 from halfcar_sym.core import limits
-from halfcar_sym.response.frf import DEFAULT_BAND_HZ, DEFAULT_POINTS
-from halfcar_sym.response.objective import DEFAULT_NORM, DEFAULT_OMEGA0, DEFAULT_WEIGHTS, NORMS, ObjectiveSpec
+from halfcar_sym.report import paper
+from halfcar_sym.response.objective import DEFAULT_NORM, NORMS, ObjectiveSpec
 from halfcar_sym.response.optimise import (
     DEFAULT_DELAY_BOUNDS,
     DEFAULT_GAIN_BOUNDS,
@@ -43,48 +45,52 @@ def _norm_text(r: OptimumResult) -> str:
     return f"{r.norm} of J over {lo:g}-{hi:g} Hz"
 
 
-def _report(r: OptimumResult) -> str:
-    pp = r.paper_point
-    c1, c2 = r.spec.weights
+def _report(r: OptimumResult, unit: str, reference_label: str) -> str:
     rows = [
         ["optimum", f"{r.gain:.6g}", f"{r.delay:.6g}", f"{r.objective:.6g}", f"{r.spectral_abscissa:.6g}", "yes"],
         ["passive (g = 0)", "0", "-", f"{r.passive_objective:.6g}", "", ""],
-        ["paper's point", f"{pp.gain:.6g}", f"{pp.delay:.6g}", f"{pp.objective:.6g}", f"{pp.spectral_abscissa:.6g}",
-         "yes" if pp.feasible else "NO"],
     ]
-    head = ["point", "g (N/m)", "tau (s)", "J", "spectral abscissa (1/s)", f"Re s <= -{r.margin:g}"]
+    ref = r.reference_point
+    if ref is not None:
+        rows.append([reference_label, f"{ref.gain:.6g}", f"{ref.delay:.6g}", f"{ref.objective:.6g}",
+                     f"{ref.spectral_abscissa:.6g}", "yes" if ref.feasible else "NO"])
+    head = ["point", f"g ({unit})", "tau (s)", "J", "spectral abscissa (1/s)", f"Re s <= -{r.margin:g}"]
     lines = [
-        f"minimise {_norm_text(r)}, J = {c1:g}|H_Xc| + {c2:g}|H_theta| (m/N, rad/N), "
+        f"minimise {_norm_text(r)}, J = {r.spec.formula()} (per unit of excitation), "
         f"subject to every root at Re s <= -{r.margin:g} 1/s",
-        f"bounds: g {r.settings.gain_bounds[0]:g}..{r.settings.gain_bounds[1]:g} N/m, "
+        f"bounds: g {r.settings.gain_bounds[0]:g}..{r.settings.gain_bounds[1]:g} {unit}, "
         f"tau {r.settings.delay_bounds[0]:g}..{r.settings.delay_bounds[1]:g} s; seed {r.settings.seed}",
         table(rows, head),
         f"improvement over passive: {r.improvement_percent:.2f} %",
     ]
-    if not pp.feasible:
-        lines.append(f"the paper's point is not stable with margin {r.margin:g} 1/s "
-                     f"({pp.unstable_count} root(s) at Re s >= -{r.margin:g})")
+    if ref is not None and not ref.feasible:
+        lines.append(f"the {reference_label} is not stable with margin {r.margin:g} 1/s "
+                     f"({ref.unstable_count} root(s) at Re s >= -{r.margin:g})")
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
     """Optimise and print the report (or JSON)."""
     model, p = model_and_params(args)
-    spec = ObjectiveSpec(
-        norm=args.norm, band_hz=tuple(args.band), omega0=args.omega, weights=tuple(args.weights), points=args.points
-    )
+    outputs, weights = objective_terms(model, args.outputs, args.weights)
+    spec = ObjectiveSpec(norm=args.norm, band_hz=tuple(args.band), omega0=args.omega, outputs=outputs,
+                         weights=weights, points=args.points)
     settings = SearchSettings(
         gain_bounds=tuple(args.gain_bounds), delay_bounds=tuple(args.delay_bounds), margin=args.margin, seed=args.seed
     )
+    reference = tuple(args.reference) if args.reference is not None else None
+    label = "reference point"
+    if reference is None and is_paper_model(model):
+        reference, label = (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY), "paper's point"
     limits.search_time(1 if spec.norm == "at" else spec.points, settings.evaluations, "--points")
     try:
-        result = optimise(model, p, spec, settings)
+        result = optimise(model, p, spec, settings, reference)
     except NoFeasiblePoint as exc:
         raise CliError(str(exc), code=3) from None
     if args.json:
         print_json({"model": model.name, **result.as_json()})
     else:
-        print(_report(result))
+        print(_report(result, model.kernels.GAIN_UNIT, label))
     return 0
 
 
@@ -93,19 +99,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("optimise", help="gain and delay minimising the objective, stable with a margin")
     parser.add_argument("--norm", choices=NORMS, default=DEFAULT_NORM,
                         help="peak or rms of J over the band, or J at --omega (default %(default)s)")
-    lo, hi = DEFAULT_BAND_HZ
-    parser.add_argument("--band", type=number, nargs=2, default=[lo, hi], metavar=("LO", "HI"),
-                        help=f"frequency band in Hz for peak and rms (default {lo:g} {hi:g})")
-    parser.add_argument("--points", type=positive_int, default=DEFAULT_POINTS, metavar="N",
-                        help=f"equally spaced frequencies over the band (default {DEFAULT_POINTS})")
-    parser.add_argument("--omega", type=number, default=DEFAULT_OMEGA0, metavar="W0",
-                        help="excitation frequency in rad/s for --norm at (default %(default)g)")
-    c1, c2 = DEFAULT_WEIGHTS
-    parser.add_argument("--weights", type=number, nargs=2, default=[c1, c2], metavar=("C1", "C2"),
-                        help=f"weights of |H_Xc| and |H_theta| (default {c1:g} {c2:g})")
+    add_objective_options(parser)
+    parser.add_argument("--omega", type=number, default=paper.OMEGA, metavar="W0",
+                        help="excitation frequency in rad/s for --norm at (default %(default)g, the paper's)")
     glo, ghi = DEFAULT_GAIN_BOUNDS
     parser.add_argument("--gain-bounds", type=number, nargs=2, default=[glo, ghi], metavar=("LO", "HI"),
-                        help=f"search range of g in N/m (default {glo:g} {ghi:g})")
+                        help=f"search range of g, in the model's gain unit (default {glo:g} {ghi:g})")
     tlo, thi = DEFAULT_DELAY_BOUNDS
     parser.add_argument("--delay-bounds", type=number, nargs=2, default=[tlo, thi], metavar=("LO", "HI"),
                         help=f"search range of tau in s (default {tlo:g} {thi:g})")
@@ -113,6 +112,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="required stability margin: every root at Re s <= -A, 1/s (default %(default)g)")
     parser.add_argument("--seed", type=non_negative_int, default=DEFAULT_SEED, metavar="N",
                         help="seed of the global search (default %(default)d)")
+    parser.add_argument("--reference", type=number, nargs=2, metavar=("G", "T"),
+                        help="a (g, tau) evaluated beside the optimum (default: the paper's published point "
+                        f"({paper.OPTIMUM_GAIN:g}, {paper.OPTIMUM_DELAY:g}) for its models, none otherwise)")
     add_model_options(parser)
     add_json_option(parser)
     parser.set_defaults(run=run)

@@ -15,9 +15,9 @@ import math
 from halfcar_sym.cli.common import (
     add_json_option,
     add_model_options,
+    add_point_options,
     check_delay,
     model_and_params,
-    number,
     positive_int,
     print_json,
     table,
@@ -79,8 +79,7 @@ def _how(result: RootsResult) -> str:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``roots`` to the subcommands."""
     parser = sub.add_parser("roots", help="rightmost characteristic roots at a gain and delay")
-    parser.add_argument("--gain", type=number, required=True, metavar="G", help="feedback gain g (N/m for a half-car)")
-    parser.add_argument("--delay", type=number, required=True, metavar="T", help="feedback delay tau (s)")
+    add_point_options(parser)
     parser.add_argument("--count", type=positive_int, default=8, metavar="K", help="how many roots (default 8)")
     add_model_options(parser)
     add_json_option(parser)

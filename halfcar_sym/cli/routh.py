@@ -11,33 +11,7 @@ from __future__ import annotations
 import argparse
 
 from halfcar_sym.cli.common import add_json_option, add_model_options, model_and_params, print_json
-from halfcar_sym.stability.routh import IntervalEnd, RouthResult, format_polynomial, routh_analysis
-
-
-def _end_json(end: IntervalEnd | None) -> dict | None:
-    if end is None:
-        return None
-    return {"gain": end.gain, "conditions": list(end.conditions), "meaning": end.meaning, "frequency": end.frequency}
-
-
-def routh_json(model, result: RouthResult) -> dict:
-    """The ``--json`` object: intervals, their ends, the conditions and the array (ascending coefficients in g)."""
-    n = result.degree
-    return {
-        "model": model.name,
-        "gain_unit": model.kernels.GAIN_UNIT,
-        "intervals": [list(iv) for iv in result.intervals],
-        "ends": [{"lo": _end_json(lo), "hi": _end_json(hi)} for lo, hi in result.ends],
-        "conditions": [
-            {"name": c.name, "meaning": c.meaning, "coefficients": c.coefficients} for c in result.conditions
-        ],
-        "routh_array": [
-            {"power": n - k, "numerators": row, "denominator": result.denominators[k]}
-            for k, row in enumerate(result.numerators)
-        ],
-        "coefficient_order": "ascending powers of g",
-        "degenerate": result.degenerate,
-    }
+from halfcar_sym.stability.routh import IntervalEnd, format_polynomial, routh_analysis
 
 
 def _describe_end(end: IntervalEnd, unit: str) -> str:
@@ -50,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
     model, p = model_and_params(args)
     result = routh_analysis(model, p)
     if args.json:
-        print_json(routh_json(model, result))
+        print_json({"model": model.name, "gain_unit": model.kernels.GAIN_UNIT, **result.as_json()})
         return 0
     unit = model.kernels.GAIN_UNIT
     n = result.degree

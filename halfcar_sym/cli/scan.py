@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from halfcar_sym import paper
 from halfcar_sym.cli.common import (
     CliError,
     add_json_option,
     add_model_options,
+    is_paper_model,
     model_and_params,
     number,
     positive_int,
@@ -40,6 +40,7 @@ from halfcar_sym.core.io import (
     write_npz,
     write_text,
 )
+from halfcar_sym.report import paper
 from halfcar_sym.stability.chart import ChartResult, chart
 from halfcar_sym.stability.crossing import static_boundary
 
@@ -126,8 +127,8 @@ def write_outputs(model, p: np.ndarray, result: ChartResult, out: Path) -> list[
             fmt="%.15g",
         )
     )
-    optimum = (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY) if model.name.startswith("halfcar") else None
-    files.append(save_figure(chart_figure(model, p, result, optimum), out / "scan.png"))
+    mark = (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY) if is_paper_model(model) else None
+    files.append(save_figure(chart_figure(model, p, result, mark, "paper's optimum"), out / "scan.png"))
     return [str(f) for f in files]
 
 
@@ -191,7 +192,8 @@ def run(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``scan`` to the subcommands."""
     parser = sub.add_parser("scan", help="exact stability chart (unstable-root count) over a (g, tau) window")
-    parser.add_argument("--gain", type=number, nargs=2, required=True, metavar=("LO", "HI"), help="gain window")
+    parser.add_argument("--gain", type=number, nargs=2, required=True, metavar=("LO", "HI"),
+                        help="gain window, in the model's gain unit")
     parser.add_argument("--delay", type=number, nargs=2, required=True, metavar=("LO", "HI"), help="delay window (s)")
     parser.add_argument(
         "--grid", type=positive_int, nargs=2, default=[400, 400], metavar=("NG", "NT"),

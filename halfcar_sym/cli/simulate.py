@@ -1,7 +1,9 @@
-"""``halfcar simulate``: time histories under ``F cos(omega t)`` on the engine, passive against delayed feedback.
+"""``halfcar simulate``: time histories under the excitation ``F cos(omega t)``, passive against delayed feedback.
 
-Writes ``simulation.csv`` (histories) and one PNG per ride indicator (like the
-paper's Figs. 4-8) into ``--out``, and prints the RMS table (like Table 2).
+Writes ``simulation.csv`` (histories) and one PNG per output (for the
+half-car like the paper's Figs. 4-8) into ``--out``, and prints the RMS table
+(like Table 2, in its row order).  The scenario defaults to the paper's:
+``300 cos(50 t)`` in the model's excitation unit over 0-5 s.
 If ``(g, tau)`` is unstable a warning with the spectral abscissa goes to stderr
 first; the run still goes on, and if the state leaves the bound it stops
 there, reports the time and exits 3.
@@ -11,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from types import ModuleType
 
 import numpy as np
 
@@ -18,6 +21,7 @@ from halfcar_sym.cli.common import (
     CliError,
     add_json_option,
     add_model_options,
+    add_point_options,
     check_delay,
     model_and_params,
     number,
@@ -27,13 +31,11 @@ from halfcar_sym.cli.common import (
 )
 from halfcar_sym.core import limits
 from halfcar_sym.core.io import check_output_folder, output_folder, save_figure, write_csv
+from halfcar_sym.report import paper
 from halfcar_sym.stability.feasibility import feasibility
 from halfcar_sym.timedomain.simulate import (
     DEFAULT_BOUND,
     DEFAULT_RATE,
-    FORCE,
-    OMEGA,
-    T_END,
     Comparison,
     check_steps,
     compare,
@@ -68,15 +70,22 @@ def _csv(comparison: Comparison) -> tuple[list[str], list[np.ndarray]]:
     return header, columns
 
 
-def _report(comparison: Comparison, unit: str) -> str:
+def _rows(comparison: Comparison) -> list[tuple[str, str, float | None, float | None, float | None]]:
+    """The RMS table's rows: the paper's Table 2 order first (outputs the model has), then the model's others."""
+    return table_rows(comparison, tuple(paper.TABLE_2))
+
+
+def _report(comparison: Comparison, kernels: ModuleType) -> str:
     c = comparison.controlled
-    head = ["indicator", "unit", "passive RMS", "feedback RMS", "reduction %"]
-    rows = [[n, u, _fmt(a), _fmt(b), _fmt(r, ".1f")] for n, u, a, b, r in table_rows(comparison)]
+    unit = kernels.GAIN_UNIT
+    excitation = f"{kernels.EXCITATION} = {c.force:g} cos({c.omega:g} t) {kernels.EXCITATION_UNIT}"
+    head = ["output", "unit", "passive RMS", "feedback RMS", "reduction %"]
+    rows = [[n, u, _fmt(a), _fmt(b), _fmt(r, ".1f")] for n, u, a, b, r in _rows(comparison)]
     state = "stable" if comparison.stable else "UNSTABLE"
     delay_steps = f"tau/{c.steps_per_delay}" if c.steps_per_delay else "tau = 0"
     lines = [
         f"model {c.model}: g = {c.gain:g} {unit}, tau = {c.delay:g} s ({state}, spectral abscissa "
-        f"{comparison.verdict.spectral_abscissa:.4g} 1/s); {c.force:g} cos({c.omega:g} t) N on the engine, "
+        f"{comparison.verdict.spectral_abscissa:.4g} 1/s); {excitation}, "
         f"0-{c.t_end:g} s, zero initial history",
         f"RK4 step {c.step:.4g} s ({delay_steps}); RMS = sqrt((1/T) int_0^T x^2 dt) of the solution",
         table(rows, head),
@@ -102,12 +111,13 @@ def run(args: argparse.Namespace) -> int:
     from halfcar_sym.plotting.simulation import figure_name, history_figure  # matplotlib: only when drawing
 
     header, columns = _csv(comparison)
-    unit = model.kernels.GAIN_UNIT
-    names = [r[0] for r in table_rows(comparison)]
+    k = model.kernels
+    names = [r[0] for r in _rows(comparison)]
     with output_folder(args.out, "simulate") as staged:
         files = [write_csv(staged.path / "simulation.csv", header, columns)]
         for name in names:
-            fig = history_figure(name, comparison.controlled, comparison.passive, comparison.stable, unit)
+            fig = history_figure(name, comparison.controlled, comparison.passive, comparison.stable, k.GAIN_UNIT,
+                                 (k.EXCITATION, k.EXCITATION_UNIT))
             files.append(save_figure(fig, staged.path / figure_name(name)))
         files = [staged.final(f) for f in files]
     stopped = comparison.stopped_at
@@ -115,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
         result = comparison.as_json()
         print_json(result)
     else:
-        print(_report(comparison, unit))
+        print(_report(comparison, k))
         print("wrote " + ", ".join(str(f) for f in files))
     if stopped is not None:
         which = "feedback" if comparison.controlled.stopped_at is not None else "passive"
@@ -131,13 +141,14 @@ def run(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``simulate`` to the subcommands."""
     parser = sub.add_parser("simulate", help="time histories and RMS table (passive against delayed feedback)")
-    parser.add_argument("--gain", type=number, required=True, metavar="G", help="feedback gain g (N/m)")
-    parser.add_argument("--delay", type=number, required=True, metavar="T", help="feedback delay tau (s)")
-    parser.add_argument("--t-end", type=number, default=T_END, metavar="S", help="duration in s (default %(default)g)")
-    parser.add_argument("--force", type=number, default=FORCE, metavar="N",
-                        help="engine force amplitude in N (default %(default)g)")
-    parser.add_argument("--omega", type=number, default=OMEGA, metavar="RAD_S",
-                        help="engine force frequency in rad/s (default %(default)g)")
+    add_point_options(parser)
+    parser.add_argument("--t-end", type=number, default=paper.T_END, metavar="S",
+                        help="duration in s (default %(default)g, the paper's)")
+    parser.add_argument("--force", type=number, default=paper.FORCE, metavar="F",
+                        help="excitation amplitude, in the model's excitation unit (default %(default)g, the paper's "
+                        "N on the engine)")
+    parser.add_argument("--omega", type=number, default=paper.OMEGA, metavar="RAD_S",
+                        help="excitation frequency in rad/s (default %(default)g, the paper's)")
     parser.add_argument("--rate", type=number, default=DEFAULT_RATE, metavar="HZ",
                         help="sampling rate of the histories in Hz (default %(default)g); RMS does not depend on it")
     parser.add_argument("--bound", type=number, default=DEFAULT_BOUND, metavar="B",

@@ -13,10 +13,11 @@ from halfcar_sym.cli.common import (
     CliError,
     add_json_option,
     add_model_options,
+    add_point_options,
     check_delay,
     model_and_params,
     non_negative_int,
-    number,
+    objective_terms,
     positive_int,
     positive_number,
     print_json,
@@ -45,12 +46,15 @@ def _imports(fmt: str, distributed: bool) -> None:
 def build_config(args: argparse.Namespace):
     """The ``SweepConfig`` the options ask for (the nominal optimum is computed if no ``--gain``)."""
     from halfcar_sym.core import limits
+    from halfcar_sym.response.objective import ObjectiveSpec
     from halfcar_sym.sweep.run import SweepConfig, nominal_optimum
     from halfcar_sym.sweep.sampling import DESIGNS, parse_vary
 
     limits.sweep(args.samples, len(args.vary), "--samples")
     model, p = model_and_params(args)
     specs = parse_vary(args.vary, model, p)
+    outputs, weights = objective_terms(model)  # as ``halfcar optimise`` by default
+    objective = ObjectiveSpec(outputs=outputs, weights=weights)
     if (args.gain is None) != (args.delay is None):
         raise CliError("give both --gain and --delay, or neither (then the nominal optimum is used)")
     if args.analysis == "optimise" and args.gain is not None:
@@ -65,7 +69,7 @@ def build_config(args: argparse.Namespace):
         from halfcar_sym.response.optimise import NoFeasiblePoint
 
         try:
-            gain, delay = nominal_optimum(model, p)
+            gain, delay = nominal_optimum(model, p, objective)
         except NoFeasiblePoint as exc:
             raise CliError(f"no nominal optimum to sweep at ({exc}); give --gain and --delay") from None
     return SweepConfig(
@@ -81,14 +85,15 @@ def build_config(args: argparse.Namespace):
         chunk=args.chunk,
         delay_max=args.delay_max,
         fmt=args.format,
+        objective=objective,
     )
 
 
-def _print_summary(summary: dict) -> None:
+def _print_summary(summary: dict, unit: str) -> None:
     n, k = summary["samples"], summary["stable_samples"]
     lo, hi = summary["ci95"]
     where = (
-        f"at g = {summary['gain']:.6g} N/m, tau = {summary['delay']:.6g} s"
+        f"at g = {summary['gain']:.6g} {unit}, tau = {summary['delay']:.6g} s"
         if summary["analysis"] == "stability"
         else "with (g, tau) re-optimised per sample"
     )
@@ -138,7 +143,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(summary)
     else:
-        _print_summary(summary)
+        from halfcar_sym.core.loader import load_model
+
+        _print_summary(summary, load_model(config.model).kernels.GAIN_UNIT)
     return 0
 
 
@@ -160,8 +167,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="scrambled Sobol or Latin hypercube (default sobol)")
     group = parser.add_argument_group("analysis")
     group.add_argument("--analysis", choices=ANALYSES, default="stability", help="default %(default)s")
-    group.add_argument("--gain", type=number, metavar="G", help="gain g in N/m (default: the nominal optimum)")
-    group.add_argument("--delay", type=number, metavar="T", help="delay tau in s (default: the nominal optimum)")
+    add_point_options(group, required=False, default="default: the nominal optimum")
     group.add_argument("--delay-max", type=positive_number, metavar="T",
                        help=f"window top for the stable delay intervals, s (default max({DEFAULT_DELAY_MAX}, 2 tau))")
     group = parser.add_argument_group("execution")

@@ -47,9 +47,9 @@ def parse_assignments(items: list[str] | None) -> dict[str, float]:
         name, sep, text = item.partition("=")
         name = name.strip()
         if not sep or not name:
-            raise ParameterError(f"--param {item!r}: expected NAME=VALUE")
+            raise ParameterError(f"param {item!r}: expected NAME=VALUE")
         if name in values:
-            raise ParameterError(f"--param {name} given twice")
+            raise ParameterError(f"param {name} given twice")
         values[name] = parse_number(text.strip(), f"parameter {name}")
     return values
 

@@ -52,8 +52,13 @@ def _draw_real_root_boundary(ax, model, p, margin: float, t_lo: float, t_hi: flo
     ax.plot(g, ts, color="tab:red", linewidth=1.2, label=label)
 
 
-def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float, float] | None = None):
-    """Figure of ``result``: shaded stable region, crossing curves (margin 0) or crossing points, boundaries."""
+def chart_figure(
+    model, p: np.ndarray, result: ChartResult, mark: tuple[float, float] | None = None, mark_label: str = "marked point"
+):
+    """Figure of ``result``: shaded stable region, crossing curves (margin 0) or crossing points, boundaries.
+
+    ``mark``: a ``(g, tau)`` drawn as a star, labelled ``mark_label (g, tau)`` (if inside the window).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -110,9 +115,9 @@ def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float
         ax.plot(ev_g, result.event_delay, ".", color="black", markersize=1.5,
                 label=f"delays at which a root crosses Re s = -{result.margin:g} (per grid gain)")
     _draw_real_root_boundary(ax, model, p, result.margin, t_lo, t_hi, (g_lo, g_hi), unit)
-    if optimum is not None and g_lo <= optimum[0] <= g_hi and t_lo <= optimum[1] <= t_hi:
-        ax.plot(*optimum, marker="*", color="tab:orange", markersize=13, markeredgecolor="black", linestyle="none",
-                label=f"paper's optimum ({optimum[0]:.6g} {unit}, {optimum[1]:g} s)")
+    if mark is not None and g_lo <= mark[0] <= g_hi and t_lo <= mark[1] <= t_hi:
+        ax.plot(*mark, marker="*", color="tab:orange", markersize=13, markeredgecolor="black", linestyle="none",
+                label=f"{mark_label} ({mark[0]:.6g} {unit}, {mark[1]:g} s)")
     ax.set_xlim(g_lo, g_hi)
     ax.set_ylim(t_lo, t_hi)
     ax.set_xlabel(f"gain g ({unit})")

@@ -1,6 +1,7 @@
-"""A figure like the paper's Fig. 3: amplitude (dB) of the objective, delayed feedback against passive.
+"""Amplitude (dB) of the objective, delayed feedback against passive (for the half-car like the paper's Fig. 3).
 
-dB is ``20 log10`` of the amplitude in SI units per N (1 m/N or 1 rad/N is 0 dB).
+dB is ``20 log10`` of the amplitude in the output's unit per the excitation's
+unit (for the half-car 1 m/N or 1 rad/N is 0 dB).
 Below it, each displacement output's amplitude and phase the same way.  Drawing
 only; the caller saves it (``halfcar_sym.core.io.save_figure``).
 """
@@ -27,11 +28,13 @@ def frf_figure(
     outputs: tuple[str, ...],
     objective: np.ndarray | None,
     passive_objective: np.ndarray | None,
-    weights: tuple[float, float],
+    formula: str,
     stable: bool,
-    gain_unit: str = "N/m",
+    gain_unit: str = "",
 ) -> Figure:
     """Objective amplitude (top, if given), each output's amplitude (dB) and phase (deg) against frequency in Hz.
+
+    ``formula``: the objective as text (``ObjectiveSpec.formula``), for its axis label.
 
     Dashed: passive (g = 0); solid: delayed feedback (``(g, tau)`` in the title, red if
     unstable); one colour per output.
@@ -48,9 +51,9 @@ def frf_figure(
         ax = axes[0]
         ax.plot(f, amplitude_db(passive_objective), color="black", **passive_style)
         ax.plot(f, amplitude_db(objective), color="black", **feedback_style)
-        c1, c2 = weights
-        ax.set_ylabel(f"J = {c1:g}|H_Xc| + {c2:g}|H_theta| (dB)")
-        ax.set_title("objective J (black), dB re 1 SI unit per N", fontsize=10)
+        ax.set_ylabel("J (dB)")
+        text = f"objective J = {formula} (black), dB re 1 unit per unit of excitation"
+        ax.set_title(fit_text(fig, text, 10, margin_in=1.2), fontsize=10)
         ax.grid(True, alpha=0.3)
     amp, phase = axes[-2], axes[-1]
     handles, labels = [], []
@@ -62,7 +65,7 @@ def frf_figure(
             phase.plot(*break_at_wraps(f, resp.phase_deg(name)), color=color, gid=f"{kind}_{name}_phase_deg", **style)
         handles.append(line)
         labels.append(OUTPUT_LABELS.get(name, name))
-    amp.set_ylabel("amplitude (dB re 1 m/N or 1 rad/N)")
+    amp.set_ylabel("amplitude (dB re 1 unit per unit of excitation)")
     amp.set_title("displacement outputs: amplitude", fontsize=10)
     amp.grid(True, alpha=0.3)
     phase.set_ylabel("phase (deg)")

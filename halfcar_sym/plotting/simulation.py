@@ -1,4 +1,4 @@
-"""Figures like the paper's Figs. 4-8: one output's time history, passive and delayed feedback overlaid (SI units).
+"""One output's time history, passive and delayed feedback overlaid (SI units); for the half-car like Figs. 4-8.
 
 Drawing only; the caller saves the figures (``halfcar_sym.core.io.save_figure``).
 """
@@ -27,9 +27,14 @@ def figure_name(output: str) -> str:
 
 
 def history_figure(
-    output: str, controlled: TimeHistory, passive: TimeHistory | None, stable: bool, gain_unit: str = "N/m"
+    output: str, controlled: TimeHistory, passive: TimeHistory | None, stable: bool, gain_unit: str = "",
+    excitation: tuple[str, str] = ("f", ""),
 ) -> Figure:
-    """Time history of ``output``: passive (dashed) and delayed feedback (solid) against time in s."""
+    """Time history of ``output``: passive (dashed) and delayed feedback (solid) against time in s.
+
+    ``gain_unit`` and ``excitation`` (name, unit) are the model's ``GAIN_UNIT``, ``EXCITATION`` and
+    ``EXCITATION_UNIT``, for the labels.
+    """
     fig = Figure(figsize=(7.5, 3.8), layout="constrained")
     ax = fig.subplots()
     j = controlled.output_names.index(output)
@@ -44,7 +49,8 @@ def history_figure(
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"{label} ({unit})")
     ax.set_xlim(0.0, controlled.t_end)
-    title = f"{label}, response to {controlled.force:g} cos({controlled.omega:g} t) N on the engine"
+    name, unit_f = excitation
+    title = f"{label}, response to {name} = {controlled.force:g} cos({controlled.omega:g} t) {unit_f}".rstrip()
     if controlled.stopped_at is not None:
         title += f"; stopped at t = {controlled.stopped_at:.4g} s (diverging)"
     ax.set_title(fit_text(fig, title, 9, margin_in=1.2), fontsize=9)

@@ -17,10 +17,10 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from halfcar_sym import paper
 from halfcar_sym.core.errors import InputError
 from halfcar_sym.core.io import output_folder, write_text
 from halfcar_sym.core.loader import load_model
+from halfcar_sym.report import paper
 from halfcar_sym.report.claims import Claim
 from halfcar_sym.report.context import Context
 from halfcar_sym.report.markdown import table

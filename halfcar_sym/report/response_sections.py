@@ -6,33 +6,40 @@ import math
 
 import numpy as np
 
-from halfcar_sym import paper
+from halfcar_sym.report import paper
 from halfcar_sym.report.claims import Source
 from halfcar_sym.report.context import Context, cli_number
 from halfcar_sym.report.markdown import num, table
 from halfcar_sym.response.frf import frequency_grid, frequency_response
-from halfcar_sym.response.objective import NORMS, OBJECTIVE_OUTPUTS, ObjectiveSpec, weighted_amplitude
+from halfcar_sym.response.objective import NORMS, ObjectiveSpec, objective_curve
 from halfcar_sym.response.optimise import optimise
 from halfcar_sym.stability.crossing import static_boundary
 from halfcar_sym.stability.roots import rightmost_roots
 
 #: Fig. 3's split: the paper says the reduction is mostly below this frequency (Hz).
 FIG3_SPLIT_HZ = 2.0
+#: The paper's published point, evaluated beside every optimum.
+PAPER_POINT = (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)
+
+
+def paper_objective(norm: str = "peak") -> ObjectiveSpec:
+    """The objective of eq. (7) under ``norm`` (``at``: at the paper's excitation frequency)."""
+    return ObjectiveSpec(norm=norm, omega0=paper.OMEGA, outputs=paper.OBJECTIVE_OUTPUTS, weights=paper.WEIGHTS)
 
 
 def optimum_section(ctx: Context) -> str:
     """The optimum under each norm, and the paper's point evaluated the same way."""
     rows = []
     for norm in NORMS:
-        result = optimise(ctx.model, ctx.p, ObjectiveSpec(norm=norm))
+        result = optimise(ctx.model, ctx.p, paper_objective(norm), reference=PAPER_POINT)
         ctx.optima[norm] = result
         rows.append([
             norm, num(result.gain, 6), num(result.delay, 5), num(result.objective, 5), num(result.passive_objective, 5),
             f"{result.improvement_percent:.1f}", num(result.spectral_abscissa, 4),
-            num(result.paper_point.objective, 5), "yes" if result.paper_point.feasible else "no",
+            num(result.reference_point.objective, 5), "yes" if result.reference_point.feasible else "no",
         ])
     best = ctx.optima["peak"]
-    pp = best.paper_point
+    pp = best.reference_point
     roots = rightmost_roots(ctx.model, ctx.p, paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)
     z = roots.rightmost
     near = [
@@ -83,7 +90,7 @@ def optimum_section(ctx: Context) -> str:
 
 def _objective_curve(ctx: Context, g: float, tau: float, f: np.ndarray) -> np.ndarray:
     resp = frequency_response(ctx.model, ctx.p, g, tau, f)
-    return weighted_amplitude(resp.of(OBJECTIVE_OUTPUTS[0]), resp.of(OBJECTIVE_OUTPUTS[1]), paper.WEIGHTS)
+    return objective_curve(resp, paper_objective())
 
 
 def below_split_share(frequency_hz: np.ndarray, passive: np.ndarray, controlled: np.ndarray) -> float:

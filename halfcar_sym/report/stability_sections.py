@@ -6,13 +6,12 @@ import math
 
 import numpy as np
 
-from halfcar_sym import paper
-from halfcar_sym.cli.coefficients import coefficients
-from halfcar_sym.cli.routh import routh_json
+from halfcar_sym.report import paper
 from halfcar_sym.report.claims import Source
 from halfcar_sym.report.context import Context, cli_number
 from halfcar_sym.report.markdown import interval, num, table
 from halfcar_sym.stability.chart import ChartResult, chart
+from halfcar_sym.stability.coefficients import coefficients
 from halfcar_sym.stability.crossing import static_boundary
 from halfcar_sym.stability.routh import format_polynomial, routh_analysis
 
@@ -26,7 +25,7 @@ FIG2_CORNERS = (-240000.0, -80000.0, 80000.0, 240000.0)
 
 def characteristic_section(ctx: Context) -> str:
     """P and Q coefficients (what the paper left in Maple) and the degree the paper claims."""
-    data = coefficients(ctx.model, ctx.p)
+    data = coefficients(ctx.model, ctx.p).as_json()
     k = ctx.model.kernels
     deg_p, deg_q = data["degree"]["P"], data["degree"]["Q"]
     rows = []
@@ -62,8 +61,7 @@ def characteristic_section(ctx: Context) -> str:
 def routh_section(ctx: Context) -> str:
     """Routh-Hurwitz at tau = 0 with g symbolic, against the paper's bound."""
     result = routh_analysis(ctx.model, ctx.p)
-    data = routh_json(ctx.model, result)
-    intervals = data["intervals"]
+    intervals = result.as_json()["intervals"]
     src = ctx.argv("routh")
     lo, hi = (intervals[0] if intervals else (None, None))
     reproduced = (
@@ -122,7 +120,8 @@ def chart_section(ctx: Context) -> str:
     result = chart(ctx.model, ctx.p, gains, delays, 0.0)
     from halfcar_sym.plotting.chart import chart_figure
 
-    fig_name = ctx.save(chart_figure(ctx.model, ctx.p, result, (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)), "fig2-chart")
+    fig = chart_figure(ctx.model, ctx.p, result, (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY), "paper's optimum")
+    fig_name = ctx.save(fig, "fig2-chart")
     src = ctx.argv(
         "scan",
         "--gain", cli_number(CHART_GAIN[0]), cli_number(CHART_GAIN[1]),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from halfcar_sym import paper
+from halfcar_sym.report import paper
 from halfcar_sym.report.claims import Source
 from halfcar_sym.report.context import Context, cli_number
 from halfcar_sym.report.markdown import num, table
@@ -39,7 +39,8 @@ def time_section(ctx: Context) -> str:
     for norm in ("peak", "at"):
         r = ctx.optima[norm]
         points.append((f"our optimum ({norm} norm)", f"our-optimum-{norm}", r.gain, r.delay))
-    scenarios = [(label, compare(ctx.model, ctx.p, g, tau, verdict=feasibility(ctx.model, ctx.p, g, tau)))
+    scenarios = [(label, compare(ctx.model, ctx.p, g, tau, paper.T_END, paper.FORCE, paper.OMEGA,
+                                 verdict=feasibility(ctx.model, ctx.p, g, tau)))
                  for label, _, g, tau in points]
     passive = scenarios[1][1]
     from halfcar_sym.report.figures import histories_figure

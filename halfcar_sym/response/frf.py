@@ -1,11 +1,11 @@
 """Frequency response of every output to the excitation, from the generated ``frf`` kernel.
 
-``H[k, j]`` is output ``k``'s steady-state complex amplitude per unit force
-amplitude at ``s = i w[j]``: ``X_c/F_d`` in m/N, ``Theta/F_d`` in rad/N,
-``X_e/F_d`` in m/N, accelerations in (m/s^2)/N and (rad/s^2)/N.  With the
-delayed feedback the closed-loop response is only physical when ``(g, tau)``
-is stable; otherwise it is a formal value of the transfer function on the
-imaginary axis.
+``H[k, j]`` is output ``k``'s steady-state complex amplitude per unit
+amplitude of the excitation at ``s = i w[j]``, in the output's unit per the
+excitation's unit (``OUTPUT_UNITS`` and ``EXCITATION_UNIT`` of the model;
+for the half-car e.g. m/N and rad/N).  With the delayed feedback the
+closed-loop response is only physical when ``(g, tau)`` is stable; otherwise
+it is a formal value of the transfer function on the imaginary axis.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def transfer_on_axis(model: Model, p: np.ndarray, g: float, tau: float, omega: n
 
 
 def amplitude_db(amplitude: np.ndarray) -> np.ndarray:
-    """``20 log10(amplitude)``: dB relative to 1 SI unit per N (1 m/N, 1 rad/N); 0 gives ``-inf``."""
+    """``20 log10(amplitude)``: dB relative to 1 unit of the output per unit of the excitation; 0 gives ``-inf``."""
     with np.errstate(divide="ignore"):
         return 20.0 * np.log10(np.asarray(amplitude, dtype=float))
 
@@ -70,7 +70,7 @@ class FrequencyResponse:
     frequency_hz: np.ndarray  # Hz
     H: np.ndarray  # complex [n_out, n_w]
     output_names: tuple[str, ...]
-    gain: float  # N/m
+    gain: float  # the model's gain unit
     delay: float  # s
 
     @property
@@ -83,7 +83,7 @@ class FrequencyResponse:
         return self.H[self.output_names.index(name)]
 
     def amplitude(self, name: str) -> np.ndarray:
-        """``|H|`` of output ``name`` (SI unit per N)."""
+        """``|H|`` of output ``name`` (its unit per the excitation's unit)."""
         return np.abs(self.of(name))
 
     def phase_deg(self, name: str) -> np.ndarray:

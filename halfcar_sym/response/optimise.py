@@ -24,6 +24,11 @@ constraint is never a penalty:
    ``halfcar_sym.stability.feasibility`` (crossing count zero, and spectral
    abscissa ``<= -margin`` from ``rightmost_roots``).  The best verified
    candidate is returned; if none passes, ``NoFeasiblePoint``.
+
+Beside the optimum the result holds ``J`` of the passive system ``g = 0``
+and, if the caller gives a ``reference`` point (a published design, say),
+``J`` and both feasibility verdicts there.  Gains are in the model's gain
+unit (``GAIN_UNIT``); the default gain bounds are plain numbers in that unit.
 """
 
 from __future__ import annotations
@@ -31,10 +36,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-from halfcar_sym import paper
 from halfcar_sym.core import limits
 from halfcar_sym.core.errors import InfeasibleError
 from halfcar_sym.core.loader import Model
@@ -43,11 +48,10 @@ from halfcar_sym.response.objective import Objective, ObjectiveSpec
 from halfcar_sym.stability import chart
 from halfcar_sym.stability.feasibility import Feasibility, feasibility
 
-DEFAULT_GAIN_BOUNDS = (-300000.0, 300000.0)  # N/m
+DEFAULT_GAIN_BOUNDS = (-300000.0, 300000.0)  # the model's gain unit
 DEFAULT_DELAY_BOUNDS = (0.0, 0.2)  # s
 DEFAULT_MARGIN = 0.5  # 1/s
 DEFAULT_SEED = 0
-PAPER_POINT = (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 #: Objective evaluations of the polish, about (golden-section steps times a bounded minimisation each).
 POLISH_EVALUATIONS = 1000
@@ -61,7 +65,7 @@ class NoFeasiblePoint(InfeasibleError):
 class SearchSettings:
     """Bounds, margin and the knobs of the search."""
 
-    gain_bounds: tuple[float, float] = DEFAULT_GAIN_BOUNDS  # N/m
+    gain_bounds: tuple[float, float] = DEFAULT_GAIN_BOUNDS  # the model's gain unit
     delay_bounds: tuple[float, float] = DEFAULT_DELAY_BOUNDS  # s
     margin: float = DEFAULT_MARGIN  # 1/s
     seed: int = DEFAULT_SEED
@@ -77,10 +81,10 @@ class SearchSettings:
     inward: float = 1e-9  # s, stable-interval ends moved inward by this
 
     def __post_init__(self) -> None:
-        glo, ghi = _bounds(self.gain_bounds, "gain bounds", "N/m")
-        tlo, thi = _bounds(self.delay_bounds, "delay bounds", "s")
+        glo, ghi = _bounds(self.gain_bounds, "gain_bounds", "")
+        tlo, thi = _bounds(self.delay_bounds, "delay_bounds", " s")
         if tlo < 0:
-            raise ParameterError(f"delay bounds {tlo:g} {thi:g} s: the delay must be >= 0")
+            raise ParameterError(f"delay_bounds {tlo:g} {thi:g} s: the delay must be >= 0")
         if not math.isfinite(self.margin) or self.margin < 0:
             raise ParameterError(f"margin {self.margin:g} 1/s: need a finite value >= 0")
         if int(self.seed) < 0:
@@ -99,27 +103,89 @@ class SearchSettings:
 def _bounds(pair: tuple[float, float], what: str, unit: str) -> tuple[float, float]:
     lo, hi = (float(v) for v in pair)
     if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
-        raise ParameterError(f"{what} {lo:g} {hi:g} {unit}: need finite LO < HI")
+        raise ParameterError(f"{what} {lo:g} {hi:g}{unit}: need finite LO < HI")
     return lo, hi
+
+
+def _point(point: tuple[float, float], what: str) -> tuple[float, float]:
+    g, tau = (float(v) for v in point)
+    if not (math.isfinite(g) and math.isfinite(tau)) or tau < 0:
+        raise ParameterError(f"{what} ({g:g}, {tau:g}): need a finite gain and a finite delay >= 0 s")
+    return g, tau
 
 
 @dataclass(frozen=True)
 class PointReport:
     """``J`` at one ``(g, tau)`` and its feasibility with the margin."""
 
-    gain: float  # N/m
+    gain: float  # the model's gain unit
     delay: float  # s
     objective: float
     spectral_abscissa: float  # 1/s
     unstable_count: int  # roots with Re s >= -margin (crossing analysis)
     feasible: bool
 
+    def as_json(self) -> dict:
+        """``{"gain", "delay", "objective", "spectral_abscissa", "feasible"}``."""
+        return {
+            "gain": self.gain,
+            "delay": self.delay,
+            "objective": self.objective,
+            "spectral_abscissa": self.spectral_abscissa,
+            "feasible": self.feasible,
+        }
+
+
+class Candidate(NamedTuple):
+    """A point the search may return; ``J`` comes first, so candidates sort by it."""
+
+    objective: float
+    gain: float
+    delay: float
+    stage: str  # "global", "polish" or "passive"
+
+
+@dataclass
+class SearchLog:
+    """What one search did: the calls it made and where each stage ended."""
+
+    stage: str = ""  # the stage whose candidate was returned
+    global_best: Candidate | None = None  # the differential evolution's feasible answer
+    polish_objective: float = math.nan  # the last profile minimum of the polish
+    generations: int = 0
+    scan_points: int = 0
+    scan_best: tuple[float, float, float] | None = None  # (J, g, tau) of the interval scan
+    objective_evaluations: int = 0
+    global_objective_evaluations: int = 0  # of those, before the polish
+    unstable_count_calls: int = 0
+    interval_calls: int = 0
+    verifications: int = 0
+    fewest_unstable: tuple[float, float, float] = (math.inf, math.nan, math.nan)  # (count, g, tau) seen
+
+    def as_json(self) -> dict:
+        """The ``search`` object of the optimum's JSON."""
+        best, scan = self.global_best, self.scan_best
+        return {
+            "stage": self.stage,
+            "global_objective": best.objective if best is not None else None,
+            "global_point": [best.gain, best.delay] if best is not None else None,
+            "polish_objective": self.polish_objective,
+            "generations": self.generations,
+            "scan_points": self.scan_points,
+            "scan_best": [scan[1], scan[2], scan[0]] if scan is not None else None,
+            "objective_evaluations": self.objective_evaluations,
+            "global_objective_evaluations": self.global_objective_evaluations,
+            "unstable_count_calls": self.unstable_count_calls,
+            "interval_calls": self.interval_calls,
+            "verifications": self.verifications,
+        }
+
 
 @dataclass(frozen=True)
 class OptimumResult:
-    """The optimum, the passive reference and the paper's published point under the same norm."""
+    """The optimum, the passive reference and (if asked for) a reference point under the same norm."""
 
-    gain: float  # N/m
+    gain: float  # the model's gain unit
     delay: float  # s
     objective: float
     passive_objective: float
@@ -127,14 +193,14 @@ class OptimumResult:
     spectral_abscissa: float  # 1/s at the optimum (rightmost_roots)
     norm: str
     margin: float  # 1/s
-    paper_point: PointReport
-    spec: ObjectiveSpec
+    reference_point: PointReport | None
+    spec: ObjectiveSpec  # with the model's outputs and weights filled in
     settings: SearchSettings
-    search: dict = field(default_factory=dict)  # evaluations, stability checks, stage results
+    search: SearchLog = field(default_factory=SearchLog)
 
     def as_json(self) -> dict:
-        """The JSON object of ``halfcar optimise --json``."""
-        pp = self.paper_point
+        """The JSON object of the optimum (the command line prints it after the model's name)."""
+        ref = self.reference_point
         return {
             "gain": self.gain,
             "delay": self.delay,
@@ -143,21 +209,16 @@ class OptimumResult:
             "improvement_percent": self.improvement_percent,
             "spectral_abscissa": self.spectral_abscissa,
             "norm": self.norm,
-            "paper_point": {
-                "gain": pp.gain,
-                "delay": pp.delay,
-                "objective": pp.objective,
-                "spectral_abscissa": pp.spectral_abscissa,
-                "feasible": pp.feasible,
-            },
+            "reference_point": ref.as_json() if ref is not None else None,
             "margin": self.margin,
             "band_hz": list(self.spec.band_hz),
             "omega0": self.spec.omega0,
-            "weights": list(self.spec.weights),
+            "outputs": list(self.spec.outputs or ()),
+            "weights": list(self.spec.weights or ()),
             "gain_bounds": list(self.settings.gain_bounds),
             "delay_bounds": list(self.settings.delay_bounds),
             "seed": self.settings.seed,
-            "search": self.search,
+            "search": self.search.as_json(),
         }
 
 
@@ -264,120 +325,160 @@ class _Profile:
         return best[0]
 
 
+#: A candidate and its (feasible) verdicts.
+Verified = tuple[Candidate, Feasibility]
+
+
+@dataclass
+class _Search:
+    """One search: its fixed inputs, its log, and one method per stage."""
+
+    model: Model
+    p: np.ndarray
+    J: Objective
+    settings: SearchSettings
+    log: SearchLog = field(default_factory=SearchLog)
+
+    @property
+    def passive_start(self) -> tuple[float, float] | None:
+        """``(0, delay_lo)`` if ``0`` lies in the gain bounds (so the answer is never worse than passive)."""
+        (glo, ghi), (tlo, _) = self.settings.gain_bounds, self.settings.delay_bounds
+        return (0.0, tlo) if glo <= 0.0 <= ghi else None
+
+    def unstable_count(self, x: np.ndarray) -> float:
+        """The global search's constraint at ``x = (g, tau)``: roots with ``Re s >= -margin``; the fewest logged."""
+        self.log.unstable_count_calls += 1
+        g, tau = float(x[0]), float(x[1])
+        n = float(chart.unstable_count(self.model, self.p, g, tau, margin=self.settings.margin))
+        if n < self.log.fewest_unstable[0]:
+            self.log.fewest_unstable = (n, g, tau)
+        return n
+
+    def verify(self, candidate: Candidate) -> Feasibility:
+        """Both feasibility verdicts at a candidate."""
+        self.log.verifications += 1
+        return feasibility(self.model, self.p, candidate.gain, candidate.delay, margin=self.settings.margin)
+
+    def global_stage(self) -> Candidate | None:
+        """Differential evolution seeded by the interval scan; its answer if feasible."""
+        from scipy.optimize import NonlinearConstraint, differential_evolution  # slow to import: only when searching
+
+        s = self.settings
+        scan = interval_scan(self.model, self.p, self.J, s)
+        self.log.scan_points, self.log.scan_best = len(scan), (scan[0] if scan else None)
+        x0 = self.passive_start
+        first = ([x0] if x0 is not None else []) + [(g, t) for _, g, t in scan[: s.seeds_from_scan]]
+        rng = np.random.default_rng(int(s.seed))
+        de = differential_evolution(
+            lambda x: self.J(float(x[0]), float(x[1])),
+            bounds=[s.gain_bounds, s.delay_bounds],
+            constraints=NonlinearConstraint(self.unstable_count, -np.inf, 0.0),
+            rng=rng,
+            maxiter=s.maxiter,
+            tol=s.tol,
+            init=initial_population(s, first, rng),
+            polish=False,
+        )
+        self.log.generations, self.log.global_objective_evaluations = int(de.nit), self.J.evaluations
+        if math.isfinite(de.fun) and np.all(np.asarray(de.constr_violation) <= 0):
+            self.log.global_best = Candidate(float(de.fun), float(de.x[0]), float(de.x[1]), "global")
+        return self.log.global_best
+
+    def polish(self, start: Candidate) -> Verified | None:
+        """The golden-section polish of the profile around ``start``'s gain, if verified and no worse than ``start``.
+
+        An answer the verdicts reject is tried again with the interval ends moved further inward.
+        """
+        s = self.settings
+        glo, ghi = s.gain_bounds
+        half = s.polish_window * (ghi - glo)
+        lo, hi = max(glo, start.gain - half), min(ghi, start.gain + half)
+        for inward in (s.inward, 100 * s.inward, 1e4 * s.inward):
+            profile = _Profile(self.model, self.p, self.J, s, inward)
+            g_best, h_best = _golden_min(profile, lo, hi, s.polish_xtol * (ghi - glo), start.gain)
+            self.log.interval_calls += profile.interval_calls
+            self.log.polish_objective = h_best
+            if not math.isfinite(h_best):
+                return None
+            polished = Candidate(h_best, g_best, profile.best_tau[g_best], "polish")
+            verdict = self.verify(polished)
+            if verdict.feasible:
+                return (polished, verdict) if h_best <= start.objective else None
+        return None
+
+    def fallback(self, candidates: list[Candidate]) -> Verified | None:
+        """The best of ``candidates`` and the passive start that both verdicts accept."""
+        pool = list(candidates)
+        x0 = self.passive_start
+        if x0 is not None:
+            pool.append(Candidate(self.J(*x0), *x0, "passive"))
+        for candidate in sorted(pool):
+            verdict = self.verify(candidate)
+            if verdict.feasible:
+                return candidate, verdict
+        return None
+
+    def no_feasible_point(self) -> NoFeasiblePoint:
+        """The error when no candidate passed, with the fewest unstable roots seen."""
+        unit = self.model.kernels.GAIN_UNIT
+        (glo, ghi), (tlo, thi), a = self.settings.gain_bounds, self.settings.delay_bounds, self.settings.margin
+        n, g, tau = self.log.fewest_unstable
+        seen = (
+            f" (the fewest roots with Re s >= -{a:g} at a point tried: {n:.0f}, "
+            f"at g = {g:.6g} {unit}, tau = {tau:.6g} s)" if math.isfinite(n) else ""
+        )
+        return NoFeasiblePoint(
+            f"no point with every root at Re s <= -{a:g} 1/s was found in g {glo:g}..{ghi:g} {unit}, "
+            f"tau {tlo:g}..{thi:g} s{seen}"
+        )
+
+    def result(self, found: Verified, reference: tuple[float, float] | None) -> OptimumResult:
+        """The optimum beside the passive system and the reference point, under the same norm."""
+        chosen, verdict = found
+        passive = self.J(0.0, 0.0)
+        margin = self.settings.margin
+        ref = None if reference is None else evaluate_point(self.model, self.p, self.J, *reference, margin=margin)
+        self.log.stage, self.log.objective_evaluations = chosen.stage, self.J.evaluations
+        return OptimumResult(
+            gain=chosen.gain,
+            delay=chosen.delay,
+            objective=chosen.objective,
+            passive_objective=passive,
+            improvement_percent=100.0 * (passive - chosen.objective) / passive,
+            spectral_abscissa=verdict.spectral_abscissa,
+            norm=self.J.spec.norm,
+            margin=margin,
+            reference_point=ref,
+            spec=self.J.spec,
+            settings=self.settings,
+            search=self.log,
+        )
+
+
 def optimise(
     model: Model,
     p: np.ndarray,
     spec: ObjectiveSpec | None = None,
     settings: SearchSettings | None = None,
+    reference: tuple[float, float] | None = None,
 ) -> OptimumResult:
-    """The verified-feasible minimum of ``J`` over the bounds, with the passive and paper points beside it."""
-    from scipy.optimize import NonlinearConstraint, differential_evolution  # slow to import: only when searching
+    """The verified-feasible minimum of ``J`` over the bounds, with the passive and ``reference`` points beside it.
 
-    spec = spec or ObjectiveSpec()
+    ``reference``: a ``(g, tau)`` to evaluate the same way (``None``: none).
+    """
+    spec = (spec or ObjectiveSpec()).for_model(model)
     settings = settings or SearchSettings()
+    if reference is not None:
+        reference = _point(reference, "reference")
     limits.search_time(1 if spec.norm == "at" else spec.points, settings.evaluations)
-    J = Objective(model, p, spec)
-    A = settings.margin
-    (glo, ghi), (tlo, thi) = settings.gain_bounds, settings.delay_bounds
-    checks = {"unstable_count": 0, "verify": 0}
-    fewest = [math.inf, math.nan, math.nan]  # the smallest count seen and where
-
-    def count(x: np.ndarray) -> float:
-        checks["unstable_count"] += 1
-        n = float(chart.unstable_count(model, p, float(x[0]), float(x[1]), margin=A))
-        if n < fewest[0]:
-            fewest[:] = [n, float(x[0]), float(x[1])]
-        return n
-
-    x0 = (0.0, tlo) if glo <= 0.0 <= ghi else None
-    scan = interval_scan(model, p, J, settings)
-    first = ([x0] if x0 is not None else []) + [(g, t) for _, g, t in scan[: settings.seeds_from_scan]]
-    rng = np.random.default_rng(int(settings.seed))
-    de = differential_evolution(
-        lambda x: J(float(x[0]), float(x[1])),
-        bounds=[(glo, ghi), (tlo, thi)],
-        constraints=NonlinearConstraint(count, -np.inf, 0.0),
-        rng=rng,
-        maxiter=settings.maxiter,
-        tol=settings.tol,
-        init=initial_population(settings, first, rng),
-        polish=False,
-    )
-    de_evaluations = J.evaluations
-    candidates: list[tuple[float, float, float, str]] = []  # (J, g, tau, stage)
-    if math.isfinite(de.fun) and np.all(np.asarray(de.constr_violation) <= 0):
-        candidates.append((float(de.fun), float(de.x[0]), float(de.x[1]), "global"))
-    verified: Feasibility | None = None
-    chosen: tuple[float, float, float, str] | None = None
-    interval_calls = 0
-    polish_objective = math.nan
-    if settings.polish and candidates:
-        g_de = candidates[0][1]
-        half = settings.polish_window * (ghi - glo)
-        for inward in (settings.inward, 100 * settings.inward, 1e4 * settings.inward):
-            prof = _Profile(model, p, J, settings, inward)
-            g_best, h_best = _golden_min(
-                prof, max(glo, g_de - half), min(ghi, g_de + half), settings.polish_xtol * (ghi - glo), g_de
-            )
-            interval_calls += prof.interval_calls
-            polish_objective = h_best
-            if not math.isfinite(h_best):
-                break
-            checks["verify"] += 1
-            v = feasibility(model, p, g_best, prof.best_tau[g_best], margin=A)
-            if v.feasible:
-                if h_best <= candidates[0][0]:
-                    chosen, verified = (h_best, g_best, prof.best_tau[g_best], "polish"), v
-                break
-    if chosen is None:
-        fallbacks = list(candidates)
-        if x0 is not None:
-            fallbacks.append((J(0.0, tlo), 0.0, tlo, "passive"))
-        for cand in sorted(fallbacks):
-            checks["verify"] += 1
-            v = feasibility(model, p, cand[1], cand[2], margin=A)
-            if v.feasible:
-                chosen, verified = cand, v
-                break
-    if chosen is None or verified is None:
-        seen = (
-            f" (the fewest roots with Re s >= -{A:g} at a point tried: {fewest[0]:.0f}, "
-            f"at g = {fewest[1]:.6g} N/m, tau = {fewest[2]:.6g} s)" if math.isfinite(fewest[0]) else ""
-        )
-        raise NoFeasiblePoint(
-            f"no point with every root at Re s <= -{A:g} 1/s was found in g {glo:g}..{ghi:g} N/m, "
-            f"tau {tlo:g}..{thi:g} s{seen}"
-        )
-    j_opt, g_opt, tau_opt, stage = chosen
-    passive = J(0.0, 0.0)
-    paper_pt = evaluate_point(model, p, J, *PAPER_POINT, margin=A)
-    return OptimumResult(
-        gain=g_opt,
-        delay=tau_opt,
-        objective=j_opt,
-        passive_objective=passive,
-        improvement_percent=100.0 * (passive - j_opt) / passive,
-        spectral_abscissa=verified.spectral_abscissa,
-        norm=spec.norm,
-        margin=A,
-        paper_point=paper_pt,
-        spec=spec,
-        settings=settings,
-        search={
-            "stage": stage,
-            "global_objective": candidates[0][0] if candidates else None,
-            "global_point": [candidates[0][1], candidates[0][2]] if candidates else None,
-            "polish_objective": polish_objective,
-            "generations": int(de.nit),
-            "scan_points": len(scan),
-            "scan_best": [scan[0][1], scan[0][2], scan[0][0]] if scan else None,
-            "objective_evaluations": J.evaluations,
-            "global_objective_evaluations": de_evaluations,
-            "unstable_count_calls": checks["unstable_count"],
-            "interval_calls": interval_calls,
-            "verifications": checks["verify"],
-        },
-    )
+    search = _Search(model, p, Objective(model, p, spec), settings)
+    best = search.global_stage()
+    found = search.polish(best) if settings.polish and best is not None else None
+    if found is None:
+        found = search.fallback([best] if best is not None else [])
+    if found is None:
+        raise search.no_feasible_point()
+    return search.result(found, reference)
 
 
 def evaluate_point(model: Model, p: np.ndarray, J: Objective, g: float, tau: float, margin: float) -> PointReport:

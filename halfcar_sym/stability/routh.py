@@ -62,6 +62,11 @@ class IntervalEnd:
     meaning: str
     frequency: float | None  # rad/s of the imaginary root pair there (None for s = 0)
 
+    def as_json(self) -> dict:
+        """``{"gain", "conditions", "meaning", "frequency"}``."""
+        return {"gain": self.gain, "conditions": list(self.conditions), "meaning": self.meaning,
+                "frequency": self.frequency}
+
 
 @dataclass(frozen=True)
 class RouthResult:
@@ -74,6 +79,28 @@ class RouthResult:
     intervals: list[tuple[float | None, float | None]]
     ends: list[tuple[IntervalEnd | None, IntervalEnd | None]]
     degenerate: str | None  # a first-column numerator vanishing for every g, if any
+
+    def as_json(self) -> dict:
+        """Intervals, their ends, the conditions and the array (coefficients in ascending powers of g)."""
+        n = self.degree
+        return {
+            "intervals": [list(iv) for iv in self.intervals],
+            "ends": [{"lo": _end_json(lo), "hi": _end_json(hi)} for lo, hi in self.ends],
+            "conditions": [
+                {"name": c.name, "meaning": c.meaning, "coefficients": c.coefficients.tolist()} for c in self.conditions
+            ],
+            "routh_array": [
+                {"power": n - k, "numerators": [np.asarray(c).tolist() for c in row],
+                 "denominator": np.asarray(self.denominators[k]).tolist()}
+                for k, row in enumerate(self.numerators)
+            ],
+            "coefficient_order": "ascending powers of g",
+            "degenerate": self.degenerate,
+        }
+
+
+def _end_json(end: IntervalEnd | None) -> dict | None:
+    return None if end is None else end.as_json()
 
 
 class RouthOverflow(InputError):

@@ -18,7 +18,8 @@ Analyses (per sample, parameters ``p``):
   ``max(0.2 s, 2 tau)``) and the one that holds ``tau`` (``delay_interval_lo`` .. ``delay_interval_hi``, ``nan`` if
   none).
 * ``optimise``: ``(g, tau)`` re-optimised for the sample
-  (``optimise.optimise`` with its defaults): ``gain``, ``delay``,
+  (``optimise.optimise`` with the sweep's ``objective``, by default the
+  library's, and the default search settings): ``gain``, ``delay``,
   ``objective``, ``passive_objective``, ``improvement_percent``,
   ``spectral_abscissa`` at the optimum, ``stable`` (a verified optimum was
   found), and ``gain_bound``.
@@ -44,6 +45,7 @@ that are missing.  At the end ``summary.json`` and ``hist_*.png`` are written.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import math
 import tempfile
@@ -61,6 +63,7 @@ from halfcar_sym.core.errors import ComputationError, OutputError
 from halfcar_sym.core.io import write_text
 from halfcar_sym.core.loader import Model, load_model
 from halfcar_sym.core.params import ParameterError
+from halfcar_sym.response.objective import ObjectiveSpec
 from halfcar_sym.stability import chart, crossing, roots
 from halfcar_sym.sweep import summary as sweep_summary
 from halfcar_sym.sweep.files import Schema, Table, chunk_name, intervals_column, read_chunks, write_chunk
@@ -139,13 +142,14 @@ def stability_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: 
     }
 
 
-def optimise_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: float) -> dict:
-    """The ``optimise`` results of one sample: ``(g, tau)`` re-optimised (``g``, ``tau`` unused)."""
+def optimise_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: float,
+                 objective: ObjectiveSpec | None = None) -> dict:
+    """The ``optimise`` results of one sample: ``(g, tau)`` re-optimised for ``objective`` (``g``, ``tau`` unused)."""
     from halfcar_sym.response import optimise
 
     bound = gain_bound(model, p)
     try:
-        best = optimise.optimise(model, p)
+        best = optimise.optimise(model, p, objective)
     except optimise.NoFeasiblePoint:
         return {**_failed("optimise"), "gain_bound": bound}
     return {
@@ -170,14 +174,17 @@ def _failed(analysis: str) -> dict:
 
 def run_chunk(
     model_name: str, rows: np.ndarray, g: float, tau: float, analysis: str = "stability",
-    delay_max: float = DEFAULT_DELAY_MAX,
+    delay_max: float = DEFAULT_DELAY_MAX, objective: ObjectiveSpec | None = None,
 ) -> Table:
     """Results of ``analysis`` for every parameter row (``rows``: samples x model parameters).
 
     A pure function of its arguments; the columns are ``RESULT_COLUMNS[analysis]``.
+    ``objective`` is the ``optimise`` analysis' J (``None``: the library's default).
     """
     model = load_model(model_name)
     row_fn = ROW_FUNCTIONS[analysis]
+    if analysis == "optimise":
+        row_fn = functools.partial(row_fn, objective=objective)
     rows = np.asarray(rows, dtype=np.float64)
     if analysis == "stability":  # one compiled pass; rows it cannot verify go through stability_row
         out = stability_rows(model, rows, g, tau, delay_max,
@@ -228,6 +235,7 @@ class SweepConfig:
     chunk: int = DEFAULT_CHUNK
     delay_max: float | None = None  # s; None: max(DEFAULT_DELAY_MAX, 2 * delay)
     fmt: str = "parquet"
+    objective: ObjectiveSpec | None = None  # J of the optimise analysis (None: the library's default)
 
     def __post_init__(self) -> None:
         if self.delay_max is None:
@@ -240,13 +248,13 @@ class SweepConfig:
         if not (math.isfinite(self.gain) and math.isfinite(self.delay)) or self.delay < 0:
             raise ParameterError(f"need a finite gain and a finite delay >= 0, got {self.gain!r}, {self.delay!r}")
         if not math.isfinite(self.delay_max) or self.delay_max <= 0:
-            raise ParameterError(f"--delay-max {self.delay_max!r}: need a finite delay > 0 s")
+            raise ParameterError(f"delay_max {self.delay_max!r}: need a finite delay > 0 s")
         if self.analysis == "stability" and self.delay_max < self.delay:
-            raise ParameterError(f"--delay-max {self.delay_max:g} s is below the delay {self.delay:g} s")
+            raise ParameterError(f"delay_max {self.delay_max:g} s is below the delay {self.delay:g} s")
         if self.fmt not in ("parquet", "csv"):
             raise ParameterError(f"unknown format {self.fmt!r} (known: parquet, csv)")
         if not self.vary:
-            raise ParameterError("--vary: give at least one NAME=SPEC")
+            raise ParameterError("vary: give at least one NAME=SPEC")
 
     @property
     def varied(self) -> tuple[str, ...]:
@@ -270,7 +278,7 @@ class SweepConfig:
     def manifest(self) -> dict:
         """The JSON-ready record of the arguments, stored as ``sweep.json``."""
         model = load_model(self.model)
-        return {
+        manifest = {
             "layout_version": LAYOUT_VERSION,
             "package_version": __version__,
             "model": self.model,
@@ -287,13 +295,16 @@ class SweepConfig:
             "format": self.fmt,
             "columns": [list(c) for c in self.schema],
         }
+        if self.analysis == "optimise":
+            manifest["objective"] = (self.objective or ObjectiveSpec()).for_model(model).as_json()
+        return manifest
 
 
-def nominal_optimum(model: Model, p: np.ndarray) -> tuple[float, float]:
-    """The default ``(g, tau)`` of a sweep: ``optimise`` at the nominal parameters (its defaults)."""
+def nominal_optimum(model: Model, p: np.ndarray, objective: ObjectiveSpec | None = None) -> tuple[float, float]:
+    """The default ``(g, tau)`` of a sweep: ``optimise`` of ``objective`` at the nominal parameters."""
     from halfcar_sym.response import optimise
 
-    best = optimise.optimise(model, p)
+    best = optimise.optimise(model, p, objective)
     return float(best.gain), float(best.delay)
 
 
@@ -336,31 +347,31 @@ def _prepare_folder(folder: Path, manifest: dict, create: bool = True) -> None:
     """
     path = folder / MANIFEST
     if folder.exists() and not folder.is_dir():
-        raise OutputError(f"--out {folder} is not a folder")
+        raise OutputError(f"out {folder} is not a folder")
     if path.exists():
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
-            raise ParameterError(f"--out {folder}: unreadable {MANIFEST} ({exc})") from None
+            raise ParameterError(f"out {folder}: unreadable {MANIFEST} ({exc})") from None
         if old != manifest:
             diff = sorted(k for k in set(old) | set(manifest) if old.get(k) != manifest.get(k))
             raise ParameterError(
-                f"--out {folder} holds a different sweep ({', '.join(diff)} differ); use another --out or remove it"
+                f"out {folder} holds a different sweep ({', '.join(diff)} differ); use another out folder or remove it"
             )
         own = _own_names(manifest)
         names = sorted(p.name for p in folder.iterdir())
         foreign = [n for n in names if n not in own and not _leftover(n, own)]
         if foreign:
             more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
-            raise OutputError(f"--out {folder} holds {foreign[0]}{more}, which this sweep did not write; "
-                              "move it away or use another --out")
+            raise OutputError(f"out {folder} holds {foreign[0]}{more}, which this sweep did not write; "
+                              "move it away or use another out folder")
         if create:
             for name in names:
                 if name not in own:
                     (folder / name).unlink(missing_ok=True)
         return
     if folder.exists() and any(folder.iterdir()):
-        raise OutputError(f"--out {folder} exists, is not empty and holds no {MANIFEST}; use another folder")
+        raise OutputError(f"out {folder} exists, is not empty and holds no {MANIFEST}; use another folder")
     if create:
         write_text(path, json.dumps(manifest, indent=2) + "\n")
 
@@ -380,7 +391,7 @@ def _chunk_tasks(config: SweepConfig, values: np.ndarray, todo: Sequence[int]) -
     for i in todo:
         start, stop = config.chunk_range(i)
         rows = parameter_rows(nominal, indices, values[start:stop])
-        yield i, (config.model, rows, config.gain, config.delay, config.analysis, config.delay_max)
+        yield i, (config.model, rows, config.gain, config.delay, config.analysis, config.delay_max, config.objective)
 
 
 def _serial(tasks: Iterator[tuple[int, tuple]]) -> Iterator[tuple[int, Table]]:

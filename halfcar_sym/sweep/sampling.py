@@ -19,8 +19,8 @@ Sampling.  Points of the unit cube ``[0, 1)^d`` come from ``scipy.stats.qmc``:
 a scrambled Sobol sequence (default; a power-of-two sample count keeps its
 balance properties) or a Latin hypercube, seeded, so a seed gives the same
 samples on every run.  Dimension ``k`` of the cube belongs to the ``k``-th
-varied parameter in the model's parameter order (the order of the ``--vary``
-options does not matter).  A zero-width spec (``+-0%``, ``LO:LO``,
+varied parameter in the model's parameter order (the order of the ``vary``
+items does not matter).  A zero-width spec (``+-0%``, ``LO:LO``,
 ``normal:M:0``) gives exactly its nominal value.
 """
 
@@ -79,7 +79,7 @@ class VarySpec:
 
 def parse_spec(name: str, text: str, nominal: float) -> tuple[str, float, float]:
     """``(kind, a, b)`` of one SPEC string; ``nominal`` is the parameter's value for ``+-``."""
-    what = f"--vary {name}={text}"
+    what = f"vary {name}={text}"
     spec = text.strip()
     if spec.startswith(("+-", "±")):
         body = spec[2:] if spec.startswith("+-") else spec[1:]
@@ -114,18 +114,18 @@ def parse_vary(items: Sequence[str], model: Model, p: np.ndarray) -> tuple[VaryS
     ``p`` is the nominal parameter array (``+-`` specs are relative to it).
     """
     if not items:
-        raise ParameterError("--vary: give at least one NAME=SPEC")
+        raise ParameterError("vary: give at least one NAME=SPEC")
     k = model.kernels
     specs: dict[str, VarySpec] = {}
     for item in items:
         name, sep, text = item.partition("=")
         name = name.strip()
         if not sep or not name or not text.strip():
-            raise ParameterError(f"--vary {item!r}: expected NAME=SPEC")
+            raise ParameterError(f"vary {item!r}: expected NAME=SPEC")
         if name not in k.PARAM_NAMES:
-            raise ParameterError(f"--vary {item}: unknown parameter {name!r} (known: {', '.join(k.PARAM_NAMES)})")
+            raise ParameterError(f"vary {item}: unknown parameter {name!r} (known: {', '.join(k.PARAM_NAMES)})")
         if name in specs:
-            raise ParameterError(f"--vary {name} given twice")
+            raise ParameterError(f"vary {name} given twice")
         index = k.PARAM_NAMES.index(name)
         kind, a, b = parse_spec(name, text, float(p[index]))
         spec = VarySpec(name, index, kind, a, b, text.strip())
@@ -137,7 +137,7 @@ def parse_vary(items: Sequence[str], model: Model, p: np.ndarray) -> tuple[VaryS
                 lo, hi = spec.bounds
                 rule = " (a normal is checked at MEAN +- 5 SD)" if kind == "normal" else ""
                 raise ParameterError(
-                    f"--vary {item}: the range {lo:g} .. {hi:g} {unit} breaks the constraint {name} {constraint}{rule}"
+                    f"vary {item}: the range {lo:g} .. {hi:g} {unit} breaks the constraint {name} {constraint}{rule}"
                 ) from None
         specs[name] = spec
     return tuple(sorted(specs.values(), key=lambda s: s.index))

@@ -1,23 +1,23 @@
-"""Time-domain response to the engine force ``F cos(omega t)``: histories, continuous RMS, passive against feedback.
+"""Time-domain response to the excitation ``F cos(omega t)``: histories, continuous RMS, passive against feedback.
 
 The driver of ``integrate``: it builds ``(A0, A1, B)`` and the output weights
 from a model's generated kernels, samples the histories at a fixed rate, and
-forms the paper's Table 2 (RMS of five ride indicators, passive ``g = 0``
-against delayed feedback, reduction in percent).  RMS is the continuous
+tabulates the RMS of every output, passive ``g = 0`` against delayed
+feedback, with the reduction in percent.  RMS is the continuous
 ``sqrt((1/T) int_0^T x^2 dt)`` of the integrator's own solution, independent
-of the sampling rate.  Defaults are the paper's scenario: ``300 cos(50 t)`` N
-on the engine over 0-5 s, zero initial history.
+of the sampling rate.  The scenario (duration, amplitude in the model's
+excitation unit, frequency) is the caller's; the initial history is zero
+unless given.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from halfcar_sym import paper
 from halfcar_sym.core import limits
 from halfcar_sym.core.errors import ModelError
 from halfcar_sym.core.loader import Model
@@ -25,19 +25,10 @@ from halfcar_sym.core.params import ParameterError
 from halfcar_sym.stability.feasibility import Feasibility, feasibility
 from halfcar_sym.timedomain.integrate import DdeSolution, default_step, integrate, step_grid
 
-#: The paper's scenario (s, N, rad/s).
-T_END = paper.T_END
-FORCE = paper.FORCE
-OMEGA = paper.OMEGA
 #: Default sampling rate of the histories (Hz).
 DEFAULT_RATE = 1000.0
 #: A run stops when a state component (m, rad, m/s or rad/s) exceeds this in size.
 DEFAULT_BOUND = 1.0e3
-#: Table 2's row order (the paper's Figs. 4-8 are in this order too).
-TABLE_ORDER = ("body_acceleration", "pitch_acceleration", "body_displacement", "pitch_angle", "engine_displacement")
-#: The paper's published Table 2, ``{output: (passive, time-delay feedback, reduction %)}``, SI units.
-#: A published reference to compare with, not a result of this package.
-PAPER_TABLE_2 = paper.TABLE_2
 
 
 def output_weights(model: Model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -114,11 +105,11 @@ class TimeHistory:
         return {n: float(v) for n, v in zip(self.output_names, self.rms)}
 
 
-def simulate(model: Model, p: np.ndarray, g: float, tau: float, t_end: float = T_END, force: float = FORCE,
-             omega: float = OMEGA, rate: float = DEFAULT_RATE, history: np.ndarray | Callable | None = None,
+def simulate(model: Model, p: np.ndarray, g: float, tau: float, t_end: float, force: float,
+             omega: float, rate: float = DEFAULT_RATE, history: np.ndarray | Callable | None = None,
              history_derivative: Callable | None = None, bound: float = DEFAULT_BOUND,
              max_step: float | None = None) -> TimeHistory:
-    """Response to ``force cos(omega t)`` (N, rad/s) over ``[0, t_end]`` s at gain ``g``, delay ``tau`` (s).
+    """Response to ``force cos(omega t)`` (excitation unit, rad/s) over ``[0, t_end]`` s at ``g``, delay ``tau`` (s).
 
     Samples at ``rate`` Hz; ``history``: zero (default), a constant state ``[q, q']`` or a
     function of ``t <= 0`` with ``history_derivative``.  ``max_step`` (s) defaults to
@@ -152,7 +143,7 @@ def simulate(model: Model, p: np.ndarray, g: float, tau: float, t_end: float = T
     )
 
 
-def check_steps(model: Model, p: np.ndarray, g: float, tau: float, t_end: float, omega: float = OMEGA,
+def check_steps(model: Model, p: np.ndarray, g: float, tau: float, t_end: float, omega: float,
                 max_step: float | None = None, runs: int = 1) -> None:
     """``SizeLimitError`` if ``runs`` runs at ``(g, tau)`` over ``t_end`` s take too many steps (step <= delay)."""
     A0, A1, _ = model.kernels.first_order(float(g), p)
@@ -207,8 +198,8 @@ class Comparison:
         }
 
 
-def compare(model: Model, p: np.ndarray, g: float, tau: float, t_end: float = T_END, force: float = FORCE,
-            omega: float = OMEGA, rate: float = DEFAULT_RATE, passive: bool = True, bound: float = DEFAULT_BOUND,
+def compare(model: Model, p: np.ndarray, g: float, tau: float, t_end: float, force: float,
+            omega: float, rate: float = DEFAULT_RATE, passive: bool = True, bound: float = DEFAULT_BOUND,
             verdict: Feasibility | None = None, max_step: float | None = None) -> Comparison:
     """Simulate ``(g, tau)`` and (unless ``passive`` is false) the passive ``g = 0``; same scenario, zero history.
 
@@ -225,10 +216,16 @@ def compare(model: Model, p: np.ndarray, g: float, tau: float, t_end: float = T_
     return Comparison(controlled, base, verdict)
 
 
-def table_rows(comparison: Comparison) -> list[tuple[str, str, float | None, float | None, float | None]]:
-    """Rows ``(output, unit, passive RMS, feedback RMS, reduction %)`` in Table 2's order (then any other outputs)."""
+def table_rows(
+    comparison: Comparison, order: Sequence[str] = ()
+) -> list[tuple[str, str, float | None, float | None, float | None]]:
+    """Rows ``(output, unit, passive RMS, feedback RMS, reduction %)``: the outputs named in ``order`` first, in it.
+
+    The model's other outputs follow in the model's order.
+    """
     c = comparison.controlled
-    names = [n for n in TABLE_ORDER if n in c.output_names] + [n for n in c.output_names if n not in TABLE_ORDER]
+    first = [n for n in order if n in c.output_names]
+    names = first + [n for n in c.output_names if n not in first]
     passive = comparison.passive.rms_dict() if comparison.passive is not None else {}
     red = comparison.reduction()
     rms = c.rms_dict()
