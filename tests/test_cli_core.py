@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -11,6 +13,8 @@ import numpy as np
 import pytest
 
 from halfcar_sym import load_model
+from halfcar_sym.cli.common import in_option_terms
+from halfcar_sym.core.errors import InfeasibleError, ModelError, ParameterError
 from tests.cli_helpers import ROOT, run_cli
 
 
@@ -167,3 +171,82 @@ def test_unwritable_output_one_line_exit_2(argv, tmp_path):
     lines = res.stderr.strip().splitlines()
     assert "Traceback" not in res.stderr and "error" in lines[-1] and "a-file" in lines[-1]
     assert [p.name for p in tmp_path.iterdir()] == ["a-file"]
+
+
+# --- the layers: the library names its arguments, the command line its options ------------------------------
+
+#: Packages below the command line (the report builds command lines on purpose; the generator has its own).
+LIBRARY = ("core", "definitions", "plotting", "response", "stability", "sweep", "symbolic", "timedomain")
+
+
+def _strings_outside_docstrings(tree) -> list:
+    docstrings = {
+        id(node.body[0].value) for node in ast.walk(tree)
+        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef) and node.body
+        and isinstance(node.body[0], ast.Expr) and isinstance(node.body[0].value, ast.Constant)
+    }
+    return [node for node in ast.walk(tree)
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docstrings]
+
+
+def test_no_library_string_names_a_command_line_option():
+    """Messages used to say ``--vary``, ``--out``, ``--param``, ``--delay-max``; the library names its arguments."""
+    found = []
+    for package in LIBRARY:
+        for path in sorted((ROOT / "halfcar_sym" / package).rglob("*.py")):
+            tree = ast.parse(path.read_text(encoding="utf-8"))
+            for node in _strings_outside_docstrings(tree):
+                if re.search(r"(^|[\s(])--[a-z]", node.value):
+                    found.append(f"{path.relative_to(ROOT)}:{node.lineno}: {node.value!r}")
+    assert found == []
+
+
+def test_nothing_below_the_command_line_imports_it():
+    """The report used to import ``coefficients`` and ``routh_json`` from the commands."""
+    found = []
+    for path in sorted((ROOT / "halfcar_sym").rglob("*.py")):
+        if path.parent.name == "cli":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            found += [f"{path.relative_to(ROOT)}: {n}" for n in names if n.startswith("halfcar_sym.cli")]
+    assert found == []
+
+
+def test_no_analysis_imports_the_paper():
+    """The objective, the optimiser and the simulation used to import the paper's numbers as their defaults."""
+    found = []
+    for package in LIBRARY:
+        for path in sorted((ROOT / "halfcar_sym" / package).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.ImportFrom):
+                    names = [f"{node.module}.{a.name}" for a in node.names]
+                elif isinstance(node, ast.Import):
+                    names = [a.name for a in node.names]
+                else:
+                    continue
+                found += [f"{path.relative_to(ROOT)}: {n}" for n in names
+                          if n.startswith("halfcar_sym.report") or n.endswith(".paper")]
+    assert found == []
+
+
+@pytest.mark.parametrize(
+    ("error", "options", "shown"),
+    [
+        (ParameterError("delay_max 0.1 s is below the delay 0.2 s"), {"--delay-max"}, "--delay-max 0.1 s is below"),
+        (ParameterError("omega0 -1 rad/s: need a finite value >= 0"), {"--omega"}, "--omega -1 rad/s: need"),
+        (ParameterError("points 1: need at least 2 frequencies"), {"--gain"}, "points 1: need"),  # no such option
+        (ParameterError("parameter ke = -1 N/m breaks its constraint"), {"--param"}, "parameter ke = -1"),
+        (ModelError("model oscillator has no output 'x'"), {"--model"}, "model oscillator has no output"),
+        (InfeasibleError("margin 9 cannot be had"), {"--margin"}, "margin 9 cannot be had"),  # not an input error
+    ],
+)
+def test_library_messages_are_shown_with_the_option(error, options, shown):
+    assert in_option_terms(error, frozenset(options)).startswith(shown)
+
+
+def test_a_library_message_reaches_the_user_with_the_option():
+    res = run_cli("coefficients", "--param", "ke")
+    assert res.returncode == 2
+    assert res.stderr.strip() == "halfcar coefficients: error: --param 'ke': expected NAME=VALUE"

@@ -108,6 +108,16 @@ def test_chart_legend_leaves_the_stable_region_visible(paper_chart):
     assert any("-P(0)/Q(0) = -150000" in label for label in _labels(fig))
 
 
+def test_chart_marks_the_callers_point_with_the_callers_label(oscillator):
+    """The marked point used to be labelled "paper's optimum" for any model; the label is the caller's now."""
+    p = oscillator.parameters()
+    result = chart(oscillator, p, np.linspace(-0.5, 0.5, 11), np.linspace(0.0, 2.0, 11), 0.0)
+    fig = chart_figure(oscillator, p, result, (0.1, 0.4), "design point")
+    assert_nothing_hidden(fig)
+    assert "design point (0.1 1/s^2, 0.4 s)" in _labels(fig)
+    assert not any("paper" in label for label in _labels(fig))
+
+
 def test_margin_chart_names_its_real_root_boundary(halfcar):
     """With margin A the real root crosses Re s = -A on g = -e^(-A tau) P(-A)/Q(-A), not at g = -P(0)/Q(0).
 

@@ -11,12 +11,14 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import minimize_scalar
 
-from halfcar_sym import ParameterError, load_model
+from halfcar_sym import ModelError, ParameterError, load_model
 from halfcar_sym.response.frf import amplitude_db, frequency_grid, frequency_response, transfer_on_axis
 from halfcar_sym.response.objective import Objective, ObjectiveSpec
 from tests.cli_helpers import run_cli
 
 OMEGAS = np.array([0.0, 0.3, 4.0, 7.7, 17.0, 50.0, 120.0])  # rad/s
+#: The paper's eq. (7) objective terms.
+EQ7 = {"outputs": ("body_displacement", "pitch_angle"), "weights": (0.3, 0.7)}
 POINTS = [(0.0, 0.0), (-100000.0, 0.03), (80000.0, 0.011), (-155000.0, 0.02), (2.5e5, 0.3)]
 
 
@@ -148,19 +150,19 @@ def test_objective_norms_against_quadrature_and_solve(name, g, tau):
     model = load_model(name)
     p = model.parameters()
     # at: the value at omega0 = 50 rad/s
-    at = Objective(model, p, ObjectiveSpec(norm="at", weights=(0.4, 0.9)))(g, tau)
+    at = Objective(model, p, ObjectiveSpec(norm="at", omega0=50.0, outputs=EQ7["outputs"], weights=(0.4, 0.9)))(g, tau)
     assert_rel(at, _J_solve(model, p, g, tau, 50.0, (0.4, 0.9)), 1e-10)
     # rms: sqrt(mean of J^2 over the band in Hz), against adaptive quadrature of the solved response;
     # the trapezoid rule on 1001 points is O(h^2): a few 1e-6 relative on this band
-    spec = ObjectiveSpec(norm="rms", band_hz=(0.5, 8.0))
+    spec = ObjectiveSpec(norm="rms", band_hz=(0.5, 8.0), **EQ7)
     rms = Objective(model, p, spec)(g, tau)
     integral = quad(lambda f: _J_solve(model, p, g, tau, 2 * math.pi * f) ** 2, 0.5, 8.0,
                     points=[1.0, 1.3, 1.6, 2.0], limit=400, epsrel=1e-11)[0]
     assert_rel(rms, math.sqrt(integral / 7.5), 1e-5)
     # peak: against a bounded maximisation of the solved response around a dense scan's maximum
-    peak = Objective(model, p, ObjectiveSpec(norm="peak"))(g, tau)
+    peak = Objective(model, p, ObjectiveSpec(norm="peak", **EQ7))(g, tau)
     f = np.linspace(0.0, 10.0, 20001)
-    k = int(np.argmax(Objective(model, p).curve_at(g, tau, 2 * math.pi * f)))
+    k = int(np.argmax(Objective(model, p, ObjectiveSpec(**EQ7)).curve_at(g, tau, 2 * math.pi * f)))
     res = minimize_scalar(lambda x: -_J_solve(model, p, g, tau, 2 * math.pi * x),
                           bounds=(f[max(k - 1, 0)], f[k + 1]), method="bounded", options={"xatol": 1e-10})
     assert_rel(peak, -res.fun, 2e-6)
@@ -169,14 +171,47 @@ def test_objective_norms_against_quadrature_and_solve(name, g, tau):
 
 def test_objective_rejects_bad_specs():
     for kwargs in ({"norm": "max"}, {"band_hz": (3.0, 1.0)}, {"band_hz": (-1.0, 2.0)}, {"weights": (-0.1, 1.0)},
-                   {"weights": (0.0, 0.0)}, {"omega0": math.nan}, {"points": 1}):
+                   {"weights": (0.0, 0.0)}, {"weights": ()}, {"omega0": math.nan}, {"points": 1},
+                   {"norm": "at"}, {"outputs": ()}, {"outputs": ("pitch_angle", "pitch_angle")},
+                   {"outputs": ("pitch_angle",), "weights": (0.3, 0.7)}):
         with pytest.raises(ParameterError):
             ObjectiveSpec(**kwargs)
 
 
-def test_objective_needs_the_body_outputs(oscillator):
-    with pytest.raises(ValueError, match="body_displacement"):
-        Objective(oscillator, oscillator.parameters())
+def test_objective_weights_must_match_the_default_outputs(oscillator):
+    with pytest.raises(ParameterError, match="2 value"):
+        Objective(oscillator, oscillator.parameters(), ObjectiveSpec(weights=(0.3, 0.7)))
+
+
+def test_objective_of_an_output_the_model_lacks_is_a_model_error(oscillator):
+    with pytest.raises(ModelError, match="no output 'body_displacement'"):
+        Objective(oscillator, oscillator.parameters(), ObjectiveSpec(**EQ7))
+
+
+@pytest.mark.parametrize("g, tau", [(0.0, 0.0), (0.4, 0.3), (-0.6, 1.1)])
+def test_objective_of_the_oscillator_is_its_displacement_response(oscillator, g, tau):
+    """Default J of a model with one displacement output: weight 1, |1 / (wn^2 - w^2 + 2 zeta wn i w + g e^(-i w tau))|.
+
+    (The objective used to name the half-car's outputs and refuse every other model.)
+    """
+    p = oscillator.parameters(zeta=0.2, wn=1.5)
+    J = Objective(oscillator, p, ObjectiveSpec(norm="at", omega0=1.3))
+    assert J.spec.outputs == ("displacement",) and J.spec.weights == (1.0,)
+    w = np.linspace(0.1, 4.0, 40)
+    closed = np.abs(1.0 / (1.5**2 - w**2 + 2j * 0.2 * 1.5 * w + g * np.exp(-1j * w * tau)))
+    assert_rel(J.curve_at(g, tau, w), closed, 1e-12)
+    at = abs(1.0 / (1.5**2 - 1.3**2 + 2j * 0.2 * 1.5 * 1.3 + g * np.exp(-1.3j * tau)))
+    assert_rel(J(g, tau), at, 1e-12)
+
+
+def test_objective_default_on_the_half_car_is_the_mean_of_its_displacements(halfcar):
+    """Every displacement output (body, pitch, engine) with weights 1/3, against solved matrices."""
+    p = halfcar.parameters()
+    J = Objective(halfcar, p, ObjectiveSpec(norm="at", omega0=7.7))
+    assert J.spec.outputs == ("body_displacement", "pitch_angle", "engine_displacement")
+    X = solve_from_matrices(halfcar, p, -1.0e5, 0.03, 7.7)
+    expected = sum(abs(X[halfcar.output_index(n)]) / 3.0 for n in J.spec.outputs)
+    assert_rel(J(-1.0e5, 0.03), expected, 1e-10)
 
 
 def test_amplitude_db_reference_is_one_si_unit_per_newton():
@@ -215,6 +250,24 @@ def test_frf_cli_json_csv_png(tmp_path):
     assert (out / "frf.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_frf_cli_on_the_oscillator(tmp_path):
+    """Any model: J defaults to its displacement output (weight 1); ``--outputs``/``--weights`` choose others."""
+    res = run_cli("frf", "--model", "oscillator", "--gain", "0.3", "--delay", "0.4", "--points", "21",
+                  "--out", str(tmp_path / "a"), "--json")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert data["objective_outputs"] == ["displacement"] and data["weights"] == [1.0]
+    w = 2 * math.pi * np.asarray(data["frequency_hz"])
+    closed = np.abs(1.0 / (1.0 - w**2 + 2j * 0.05 * w + 0.3 * np.exp(-0.4j * w)))
+    assert_rel(data["objective"], closed, 1e-10)
+    res = run_cli("frf", "--model", "oscillator", "--gain", "0.3", "--delay", "0.4", "--points", "21",
+                  "--outputs", "displacement", "acceleration", "--weights", "2", "0.5", "--out", str(tmp_path / "b"),
+                  "--json")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert_rel(data["objective"], 2 * closed + 0.5 * w**2 * closed, 1e-10)
+
+
 def test_frf_cli_says_when_unstable(tmp_path):
     res = run_cli("frf", "--gain", "-155000", "--delay", "0.02", "--points", "11", "--out", str(tmp_path), "--json")
     assert res.returncode == 0, res.stderr
@@ -230,6 +283,8 @@ def test_frf_cli_says_when_unstable(tmp_path):
         ("--band", "5", "1"),
         ("--points", "1"),
         ("--weights", "-1", "1"),
+        ("--weights", "1"),
+        ("--outputs", "pitch_angle", "nope"),
         ("--delay", "-0.1"),
         ("--band", "0", "nan"),
         ("--param", "mc=-3"),

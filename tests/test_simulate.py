@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from halfcar_sym.core.errors import SizeLimitError
+from halfcar_sym.report import paper
 from halfcar_sym.timedomain.simulate import (
-    PAPER_TABLE_2,
-    TABLE_ORDER,
     compare,
     output_weights,
     sample_times,
@@ -20,6 +19,10 @@ from halfcar_sym.timedomain.simulate import (
 from tests.cli_helpers import run_cli
 
 JSON_KEYS = {"rms", "passive_rms", "reduction_percent", "stable", "spectral_abscissa", "stopped_at"}
+#: The paper's Table 2 row order, which ``halfcar simulate`` prints its table in.
+TABLE_ORDER = tuple(paper.TABLE_2)
+#: The paper's scenario: 300 cos(50 t) N on the engine.
+FORCE, OMEGA = 300.0, 50.0
 
 
 def test_accelerations_come_from_the_equations_of_motion(any_model):
@@ -50,7 +53,7 @@ def test_steady_state_equals_the_transfer_function(name, g, tau):
 
     model = load_model(name)
     p = model.parameters()
-    run = simulate(model, p, g, tau, t_end=20.0, rate=200.0)
+    run = simulate(model, p, g, tau, t_end=20.0, force=FORCE, omega=OMEGA, rate=200.0)
     late = run.t >= 19.0
     H = np.zeros(len(model.output_names), dtype=complex)
     model.kernels.transfer(1j * 50.0, g, tau, p, H)
@@ -62,25 +65,35 @@ def test_steady_state_equals_the_transfer_function(name, g, tau):
 def test_compare_json_and_reduction(halfcar):
     """JSON has exactly the issue's keys; reduction = 100 (1 - feedback / passive); passive is the g = 0 run."""
     p = halfcar.parameters()
-    result = compare(halfcar, p, -100000.0, 0.02, t_end=2.0, rate=100.0)
+    result = compare(halfcar, p, -100000.0, 0.02, t_end=2.0, force=FORCE, omega=OMEGA, rate=100.0)
     data = result.as_json()
     assert set(data) == JSON_KEYS
     for key in ("rms", "passive_rms", "reduction_percent"):
         assert set(data[key]) == set(TABLE_ORDER)
     assert data["stable"] is True and data["stopped_at"] is None and data["spectral_abscissa"] < 0
-    alone = simulate(halfcar, p, 0.0, 0.0, t_end=2.0, rate=100.0)
+    alone = simulate(halfcar, p, 0.0, 0.0, t_end=2.0, force=FORCE, omega=OMEGA, rate=100.0)
     for name in TABLE_ORDER:
         assert data["passive_rms"][name] == alone.rms_dict()[name]
         expected = 100.0 * (1.0 - data["rms"][name] / data["passive_rms"][name])
         assert data["reduction_percent"][name] == pytest.approx(expected, rel=1e-14)
-    rows = table_rows(result)
-    assert [r[0] for r in rows] == list(TABLE_ORDER)
-    assert set(PAPER_TABLE_2) == set(TABLE_ORDER)
+    assert [r[0] for r in table_rows(result)] == list(halfcar.output_names)
+    assert [r[0] for r in table_rows(result, TABLE_ORDER)] == list(TABLE_ORDER)
+
+
+def test_table_rows_put_the_named_outputs_first_then_the_models_others(halfcar, oscillator):
+    """The order is the caller's: named outputs first (unknown names skipped), the rest in the model's order."""
+    result = compare(halfcar, halfcar.parameters(), 0.0, 0.0, t_end=0.5, force=1.0, omega=5.0, rate=20.0)
+    rows = table_rows(result, ("pitch_angle", "no_such_output", "body_acceleration"))
+    assert [r[0] for r in rows] == ["pitch_angle", "body_acceleration", "body_displacement", "engine_displacement",
+                                    "pitch_acceleration"]
+    assert [r[1] for r in rows] == ["rad", "m/s^2", "m", "m", "rad/s^2"]
+    run = compare(oscillator, oscillator.parameters(), 0.0, 0.0, t_end=0.5, force=1.0, omega=5.0, rate=20.0)
+    assert [r[0] for r in table_rows(run, TABLE_ORDER)] == ["displacement", "acceleration"]
 
 
 def test_rms_is_continuous_not_the_sample_mean(halfcar):
     """Close to (but not) the mean of 10 kHz samples squared; the trapezoid of those samples agrees to ~h^2."""
-    run = simulate(halfcar, halfcar.parameters(), -100000.0, 0.02, t_end=1.0, rate=10000.0)
+    run = simulate(halfcar, halfcar.parameters(), -100000.0, 0.02, t_end=1.0, force=FORCE, omega=OMEGA, rate=10000.0)
     trap = np.sqrt(np.trapezoid(run.outputs ** 2, run.t, axis=0) / run.t[-1])
     np.testing.assert_allclose(trap, run.rms, rtol=2e-5)
 
@@ -95,10 +108,10 @@ def test_sample_times():
 def test_tiny_delay_is_refused_unless_nothing_is_delayed(halfcar):
     p = halfcar.parameters()
     with pytest.raises(SizeLimitError, match="steps"):
-        simulate(halfcar, p, -1e5, 1e-9)
-    run = simulate(halfcar, p, 0.0, 1e-9, t_end=1.0, rate=10.0)  # g = 0: the delay plays no part
+        simulate(halfcar, p, -1e5, 1e-9, 5.0, FORCE, OMEGA)
+    run = simulate(halfcar, p, 0.0, 1e-9, 1.0, FORCE, OMEGA, rate=10.0)  # g = 0: the delay plays no part
     assert run.steps_per_delay == 0
-    np.testing.assert_array_equal(run.rms, simulate(halfcar, p, 0.0, 0.0, t_end=1.0, rate=10.0).rms)
+    np.testing.assert_array_equal(run.rms, simulate(halfcar, p, 0.0, 0.0, 1.0, FORCE, OMEGA, rate=10.0).rms)
 
 
 def test_cli_writes_table_csv_and_figures(tmp_path):
@@ -115,6 +128,18 @@ def test_cli_writes_table_csv_and_figures(tmp_path):
     assert data.shape == (201, 11)
     header = (out / "simulation.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "time_s" and header[6].startswith("passive_")
+
+
+def test_cli_names_the_models_own_excitation_and_gain_unit(tmp_path):
+    """The oscillator is driven by f in m/s^2 with g in 1/s^2: the text says so (it said "N on the engine")."""
+    out = tmp_path / "osc"
+    res = run_cli("simulate", "--model", "oscillator", "--gain", "0.2", "--delay", "0.5", "--t-end", "2",
+                  "--rate", "20", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    first = res.stdout.splitlines()[0]
+    assert "g = 0.2 1/s^2" in first and "f = 300 cos(50 t) m/s^2" in first
+    assert "engine" not in res.stdout and "N/m" not in res.stdout
+    assert sorted(f.name for f in out.glob("*.png")) == ["acceleration.png", "displacement.png"]
 
 
 def test_cli_json_no_passive(tmp_path):

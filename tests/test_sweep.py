@@ -248,12 +248,17 @@ def test_chunk_is_a_pure_function():
 
 
 def test_optimise_analysis_gives_feasible_per_sample_optima(tmp_path):
+    from halfcar_sym.response.objective import Objective, ObjectiveSpec
     from halfcar_sym.response.optimise import DEFAULT_MARGIN
 
     specs = parse_vary(["ke=+-10%", "me=+-10%"], MODEL, P0)
-    cfg = SweepConfig("halfcar", tuple(P0), specs, 2, 0.0, 0.0, analysis="optimise", chunk=1)
+    eq7 = ObjectiveSpec(outputs=("body_displacement", "pitch_angle"), weights=(0.3, 0.7))  # the paper's J
+    cfg = SweepConfig("halfcar", tuple(P0), specs, 2, 0.0, 0.0, analysis="optimise", chunk=1, objective=eq7)
     res = run_sweep(cfg, tmp_path)
     t = read_results(tmp_path)
+    manifest = json.loads((tmp_path / "sweep.json").read_text())
+    assert manifest["objective"]["outputs"] == ["body_displacement", "pitch_angle"]
+    assert manifest["objective"]["weights"] == [0.3, 0.7]
     assert res.summary["stable_probability"] == 1.0 and res.summary["gain"] is None
     a = DEFAULT_MARGIN
     for i in range(2):
@@ -262,6 +267,7 @@ def test_optimise_analysis_gives_feasible_per_sample_optima(tmp_path):
         assert chart.unstable_count(MODEL, p, g, tau, margin=a) == 0
         assert roots.spectral_abscissa(MODEL, p, g, tau) <= -a + 1e-6
         assert t["objective"][i] < t["passive_objective"][i]
+        assert t["objective"][i] == pytest.approx(Objective(MODEL, p, eq7)(g, tau), rel=1e-12)  # the sweep's J
         # Each optimum lies on the margin's real-root boundary: s = -a solves P(s) + g e^{-s tau} Q(s) = 0,
         # i.e. g = -P(-a) / (e^{a tau} Q(-a)) -- a closed form that moves with the sample's ke.
         P, Q = MODEL.kernels.char_coeffs(p)
@@ -402,6 +408,7 @@ def test_cli_on_an_existing_cluster(client, serial_run, tmp_path):
 
 
 def test_cli_json_with_the_nominal_optimum(tmp_path):
+    from halfcar_sym.response.objective import ObjectiveSpec
     from halfcar_sym.response.optimise import optimise
 
     out = tmp_path / "run"
@@ -419,8 +426,8 @@ def test_cli_json_with_the_nominal_optimum(tmp_path):
     assert res.returncode == 0, res.stderr
     assert res.stderr.strip().splitlines()[-1] == "CLEAN"
     summary = json.loads(res.stdout)
-    best = optimise(MODEL, P0)
-    assert (summary["gain"], summary["delay"]) == (best.gain, best.delay)
+    best = optimise(MODEL, P0, ObjectiveSpec(outputs=("body_displacement", "pitch_angle"), weights=(0.3, 0.7)))
+    assert (summary["gain"], summary["delay"]) == (best.gain, best.delay)  # as ``halfcar optimise`` by default
     for key in ("samples", "stable_probability", "ci95", "gain_bound", "sensitivity", "files", "seconds"):
         assert key in summary
     t = read_results(out)

@@ -113,34 +113,24 @@ def _first_critical_delay(result: ChartResult, gain: float) -> float | None:
     return ivs[0][1] if ivs and ivs[0][0] == 0.0 else None
 
 
-def chart_section(ctx: Context) -> str:
-    """The stability chart of Fig. 2 and the paper's three statements about it."""
-    gains = np.linspace(*CHART_GAIN, CHART_GRID[0])
-    delays = np.linspace(*CHART_DELAY, CHART_GRID[1])
-    result = chart(ctx.model, ctx.p, gains, delays, 0.0)
-    from halfcar_sym.plotting.chart import chart_figure
-
-    fig = chart_figure(ctx.model, ctx.p, result, (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY), "paper's optimum")
-    fig_name = ctx.save(fig, "fig2-chart")
-    src = ctx.argv(
-        "scan",
-        "--gain", cli_number(CHART_GAIN[0]), cli_number(CHART_GAIN[1]),
-        "--delay", cli_number(CHART_DELAY[0]), cli_number(CHART_DELAY[1]),
-        "--grid", str(CHART_GRID[0]), str(CHART_GRID[1]),
-    )
+def _claim_delay_independent(ctx: Context, result: ChartResult, src: tuple[str, ...]) -> None:
+    """Fig. 2's first statement: stable for every delay below some |g|."""
     bound, bound_w = result.delay_independent_gain, result.delay_independent_frequency
-    stable = result.counts == 0
-    inside = np.abs(gains) < (bound or 0.0)
+    inside = np.abs(result.gains) < (bound or 0.0)
     ctx.claim(
         "Fig. 2: stable for every delay below some |g|",
         "when |g| is below a certain value the system is stable whatever tau",
         f"no crossing for |g| < {num(bound, 6)} N/m (tangency at w = {num(bound_w, 4)} rad/s)",
-        bound is not None and bool(np.all(stable[inside])),
+        bound is not None and bool(np.all((result.counts == 0)[inside])),
         "|P(i w)| > |g Q(i w)| for every w there, and the system is stable at tau = 0",
         [Source(src, ("delay_independent_gain",), bound), Source(src, ("delay_independent_frequency",), bound_w)],
     )
-    mirrored = stable[::-1]
-    asym = float(np.mean(stable != mirrored))
+
+
+def _claim_symmetry(ctx: Context, result: ChartResult, src: tuple[str, ...]) -> float:
+    """Fig. 2's second statement: a region symmetric in g; the share of cells that differ from their mirror."""
+    stable = result.counts == 0
+    asym = float(np.mean(stable != stable[::-1]))
     s0 = static_boundary(ctx.model, ctx.p)
     ctx.claim(
         "Fig. 2: stable region symmetric about the delay axis",
@@ -151,10 +141,15 @@ def chart_section(ctx: Context) -> str:
         "(g = -P(0)/Q(0), any tau) depend on the sign of g",
         [Source(src, ("static_boundary_gain",), s0)],
     )
+    return asym
+
+
+def _claim_corners(ctx: Context, result: ChartResult, src: tuple[str, ...]) -> None:
+    """Fig. 2's axes: the first critical delay at the corner gains lies on the paper's delay axis."""
     corners = {g: _first_critical_delay(result, g) for g in FIG2_CORNERS}
     corner_sources = []
     for g in FIG2_CORNERS:
-        i = int(np.argmin(np.abs(gains - g)))
+        i = int(np.argmin(np.abs(result.gains - g)))
         if corners[g] is not None:
             corner_sources.append(Source(src, ("columns", i, "stable_delay_intervals", 0, 1), corners[g]))
     t_lo, t_hi = paper.FIG2_DELAY_RANGE
@@ -172,12 +167,38 @@ def chart_section(ctx: Context) -> str:
         else "the first critical delay leaves the paper's delay axis at the corner gains shown",
         corner_sources,
     )
+
+
+def _interval_rows(result: ChartResult) -> list[list[str]]:
+    """Stable delay intervals at a few gains of the chart's grid (the nearest grid gain to each)."""
     rows = []
     for g in (-240000.0, -155000.0, -150000.0, -120000.0, -80000.0, 0.0, 80000.0, 120000.0, 240000.0):
-        i = int(np.argmin(np.abs(gains - g)))
+        i = int(np.argmin(np.abs(result.gains - g)))
         ivs = result.stable_delay_intervals(i)
         text = ", ".join(f"[{num(a, 4)}, {num(b, 4)})" for a, b in ivs) if ivs else "none"
-        rows.append([num(float(gains[i]), 6), text])
+        rows.append([num(float(result.gains[i]), 6), text])
+    return rows
+
+
+def chart_section(ctx: Context) -> str:
+    """The stability chart of Fig. 2 and the paper's three statements about it."""
+    gains = np.linspace(*CHART_GAIN, CHART_GRID[0])
+    delays = np.linspace(*CHART_DELAY, CHART_GRID[1])
+    result = chart(ctx.model, ctx.p, gains, delays, 0.0)
+    from halfcar_sym.plotting.chart import chart_figure
+
+    fig = chart_figure(ctx.model, ctx.p, result, (paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY), "paper's optimum")
+    fig_name = ctx.save(fig, "fig2-chart")
+    src = ctx.argv(
+        "scan",
+        "--gain", cli_number(CHART_GAIN[0]), cli_number(CHART_GAIN[1]),
+        "--delay", cli_number(CHART_DELAY[0]), cli_number(CHART_DELAY[1]),
+        "--grid", str(CHART_GRID[0]), str(CHART_GRID[1]),
+    )
+    _claim_delay_independent(ctx, result, src)
+    asym = _claim_symmetry(ctx, result, src)
+    _claim_corners(ctx, result, src)
+    bound, s0 = result.delay_independent_gain, static_boundary(ctx.model, ctx.p)
     return (
         "### Stability chart (Fig. 2)\n\n"
         f"D-subdivision over g in [{CHART_GAIN[0]:g}, {CHART_GAIN[1]:g}] N/m and tau in [{CHART_DELAY[0]:g}, "
@@ -185,7 +206,7 @@ def chart_section(ctx: Context) -> str:
         f"--delay {CHART_DELAY[0]:g} {CHART_DELAY[1]:g} --grid {CHART_GRID[0]} {CHART_GRID[1]}`); every verdict "
         "is checked against the rightmost characteristic roots in the test suite.\n\n"
         f"![stability chart]({fig_name})\n\n"
-        + table(["gain (N/m)", f"stable delay intervals within [0, {CHART_DELAY[1]:g}] s"], rows)
+        + table(["gain (N/m)", f"stable delay intervals within [0, {CHART_DELAY[1]:g}] s"], _interval_rows(result))
         + f"\nStable fraction of the window: {result.stable_fraction:.4f}; {100 * asym:.1f} % of its cells differ "
         "from their mirror image in g. "
         f"No crossing for |g| < {num(bound, 6)} N/m: delay-independent stability below it. "

@@ -3,7 +3,7 @@
 ``H[k, j]`` is output ``k``'s steady-state complex amplitude per unit
 amplitude of the excitation at ``s = i w[j]``, in the output's unit per the
 excitation's unit (``OUTPUT_UNITS`` and ``EXCITATION_UNIT`` of the model;
-for the half-car e.g. m/N and rad/N).  With the delayed feedback the
+e.g. m/N and rad/N).  With the delayed feedback the
 closed-loop response is only physical when ``(g, tau)`` is stable; otherwise
 it is a formal value of the transfer function on the imaginary axis.
 """
