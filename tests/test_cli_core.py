@@ -250,3 +250,20 @@ def test_a_library_message_reaches_the_user_with_the_option():
     res = run_cli("coefficients", "--param", "ke")
     assert res.returncode == 2
     assert res.stderr.strip() == "halfcar coefficients: error: --param 'ke': expected NAME=VALUE"
+
+
+@pytest.mark.parametrize("name", ["halfcar", "oscillator"])
+def test_results_serialise_themselves_as_the_commands_print_them(name):
+    """``routh --json`` and ``coefficients --json`` print the results' own ``as_json`` (the report calls the same)."""
+    from halfcar_sym.stability.coefficients import coefficients
+    from halfcar_sym.stability.routh import routh_analysis
+
+    model = load_model(name)
+    p = model.parameters()
+    routh = json.loads(run_cli("routh", "--model", name, "--json").stdout)
+    assert routh == {"model": name, "gain_unit": model.kernels.GAIN_UNIT,
+                     **json.loads(json.dumps(routh_analysis(model, p).as_json()))}
+    coeffs = json.loads(run_cli("coefficients", "--model", name, "--json").stdout)
+    assert coeffs == json.loads(json.dumps(coefficients(model, p).as_json()))
+    P, Q = model.kernels.char_coeffs(p)
+    assert coeffs["P"] == P.tolist() and coeffs["Q"] == Q.tolist()

@@ -88,10 +88,11 @@ def add_model_options(parser: argparse.ArgumentParser) -> None:
 
 def add_point_options(parser: argparse._ActionsContainer, required: bool = True, default: str = "") -> None:
     """``--gain G`` (in the model's gain unit) and ``--delay T`` (s); ``default`` says what leaving them out means."""
-    tail = f" ({default})" if default else ""
+    tail = f"; {default}" if default else ""
     parser.add_argument("--gain", type=number, required=required, metavar="G",
-                        help=f"feedback gain g, in the model's gain unit (N/m for the half-car){tail}")
-    parser.add_argument("--delay", type=number, required=required, metavar="T", help=f"feedback delay tau in s{tail}")
+                        help=f"feedback gain g, in the model's gain unit (N/m for the half-car{tail})")
+    parser.add_argument("--delay", type=number, required=required, metavar="T",
+                        help=f"feedback delay tau in s{f' ({default})' if default else ''}")
 
 
 def add_objective_options(parser: argparse.ArgumentParser) -> None:
