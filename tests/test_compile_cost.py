@@ -51,7 +51,7 @@ chart(m, p, np.linspace(-2e5, 2e5, 5), np.linspace(0.0, 0.1, 5))
 routh_analysis(m, p)
 feasibility(m, p, -1e5, 0.02)
 transfer_on_axis(m, p, -1e5, 0.02, np.linspace(1.0, 100.0, 5))
-simulate(m, p, -1e5, 0.02, t_end=0.1)
+simulate(m, p, -1e5, 0.02, t_end=0.1, force=300.0, omega=50.0)
 json.dump(compiled, sys.stdout)
 """
 
