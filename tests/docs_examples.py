@@ -161,7 +161,7 @@ def run_cli(argv: list[str]) -> tuple[int, str, str]:
 def check_command(command: Command, where: str) -> None:
     """Run one command; its exit code and output must be what the page says."""
     code, out, err = run_cli(command.argv)
-    context = f"{where}: {command.line}\nstdout:\n{out[:3000]}\nstderr:\n{err[:3000]}"
+    context = f"{where}: {command.line}\nstdout:\n{out[:1500]}\nstderr:\n{err[:1500]}"
     assert code == command.exit_code, f"exit {code}, the page says {command.exit_code}\n{context}"
     if command.stdout.startswith("{"):
         json_matches(command.stdout, json.loads(out), context)

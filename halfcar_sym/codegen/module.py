@@ -2,16 +2,21 @@
 
 The module describes itself (parameter order, units, defaults, constraints,
 coordinates, outputs, degrees) and holds the numeric kernels every analysis
-uses.  It imports ``cmath``, ``numpy`` and ``numba`` only.  Nothing in it
+uses.  It imports ``cmath``, ``numpy``, ``numba`` and ``halfcar_sym.runtime``
+only (the helpers all models share), and records ``runtime.VERSION``.  Nothing in it
 depends on the date, the machine or library versions, so generation is
 reproducible byte for byte.
 """
 
 from __future__ import annotations
 
+import keyword
+import re
+
 import sympy as sp
 
-from halfcar_sym.codegen.kernel import Kernel
+from halfcar_sym import runtime
+from halfcar_sym.codegen.kernel import INDENT, WIDTH, Kernel
 from halfcar_sym.codegen.printer import KernelPrinter
 from halfcar_sym.definitions.base import Model
 from halfcar_sym.symbolic.characteristic import (
@@ -53,26 +58,49 @@ def _pad(coeffs: list[sp.Expr], n: int) -> list[sp.Expr]:
     return [sp.Integer(0)] * (n - len(coeffs)) + list(coeffs)
 
 
-def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kernel]:
-    n = ls.M.shape[0]
-    n_out = len(ls.orders)
+#: Names a kernel uses for itself (arguments, results, modules); a parameter so named stays ``p[i]``.
+_KERNEL_NAMES = frozenset(
+    "p s g tau w y yd u out E D dD P Q c M C K Kd b A0 A1 B O NP NQ PR PI QR QI F1 F2 cmath np njit float".split()
+)
+
+
+def _parameter_names(model: Model) -> dict[sp.Symbol, str]:
+    """How each parameter appears in a kernel body: its own name, read once from ``p`` at the top.
+
+    Named locals instead of ``p[i]`` in every term keep the bodies legible and
+    cut numba's compile time (one array read per parameter instead of hundreds).
+    """
+    names: dict[sp.Symbol, str] = {}
+    for i, par in enumerate(model.parameters):
+        name = str(par.symbol)
+        clash = (
+            not name.isidentifier()
+            or keyword.iskeyword(name)
+            or name in _KERNEL_NAMES
+            or re.fullmatch(r"[xPQ]\d+", name) is not None
+        )
+        names[par.symbol] = f"p[{i}]" if clash else name
+    return names
+
+
+def _coefficients(ch: Characteristic) -> tuple[list[sp.Symbol], list[sp.Symbol], list[tuple[str, sp.Expr]]]:
+    """Symbols ``P0, P1, ...`` and ``Q0, ...`` of the coefficients (highest first) and the lines computing them."""
+    Pc, Qc = _coefficient_symbols("P", len(ch.P)), _coefficient_symbols("Q", len(ch.Q))
+    return Pc, Qc, _coefficient_lines(Pc, ch.P) + _coefficient_lines(Qc, ch.Q)
+
+
+def _derivative(c: list[sp.Symbol]) -> sp.Expr:
+    """Horner form in ``s`` of the derivative of the polynomial with coefficients ``c`` (highest first)."""
+    n = len(c)
+    return horner([x * (n - 1 - k) for k, x in enumerate(c[:-1])], s) if n > 1 else sp.Integer(0)
+
+
+def _determinant_kernels(ch: Characteristic) -> list[Kernel]:
+    """``char_coeffs``, ``char_det`` and ``char_det_ds``: det A = P + g e^{-s tau} Q and its derivative."""
     nP, nQ = len(ch.P), len(ch.Q)
-    Pc, Qc = _coefficient_symbols("P", nP), _coefficient_symbols("Q", nQ)
-    coeff_lines = _coefficient_lines(Pc, ch.P) + _coefficient_lines(Qc, ch.Q)
+    Pc, Qc, coeff_lines = _coefficients(ch)
     P_s, Q_s = horner(Pc, s), horner(Qc, s)
-    dP_s = horner([c * (nP - 1 - k) for k, c in enumerate(Pc[:-1])], s) if nP > 1 else sp.Integer(0)
-    dQ_s = horner([c * (nQ - 1 - k) for k, c in enumerate(Qc[:-1])], s) if nQ > 1 else sp.Integer(0)
-    pr, pi = on_imaginary_axis(Pc)
-    qr, qi = on_imaginary_axis(Qc)
-    f1, f2 = cos_sin(Pc, Qc)
-    crossing = crossing_polynomial(Pc, Qc)
-    n_num = max(max(len(c) for c in ch.numerators_P), max(len(c) for c in ch.numerators_Q))
-    NP = [_pad(c, n_num) for c in ch.numerators_P]
-    NQ = [_pad(c, n_num) for c in ch.numerators_Q]
-    ysym = sp.Matrix([sp.Symbol(f"_y{i}") for i in range(2 * n)])
-    ydsym = sp.Matrix([sp.Symbol(f"_yd{i}") for i in range(2 * n)])
-    u = sp.Symbol("u")
-    rhs = fo.A0 * ysym + fo.A1 * ydsym + fo.B * u
+    dP_s, dQ_s = _derivative(Pc), _derivative(Qc)
     return [
         Kernel(
             "char_coeffs",
@@ -81,6 +109,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             [_array_fill("P", ch.P) + _array_fill("Q", ch.Q)],
             before=[f"P = np.zeros({nP})", f"Q = np.zeros({nQ})"],
             after=["return P, Q"],
+            jit=False,
         ),
         Kernel(
             "char_det",
@@ -98,6 +127,17 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             before=["E = g * cmath.exp(-s * tau)"],
             after=["return D, dD"],
         ),
+    ]
+
+
+def _imaginary_axis_kernels(ch: Characteristic) -> list[Kernel]:
+    """The oracles on s = i w: ``re_im``, ``cos_sin`` (the paper's eq. (5)) and ``crossing_coeffs``."""
+    Pc, Qc, coeff_lines = _coefficients(ch)
+    pr, pi = on_imaginary_axis(Pc)
+    qr, qi = on_imaginary_axis(Qc)
+    f1, f2 = cos_sin(Pc, Qc)
+    crossing = crossing_polynomial(Pc, Qc)
+    return [
         Kernel(
             "re_im",
             ("w", "p"),
@@ -120,6 +160,17 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             before=[f"c = np.zeros({len(crossing)})"],
             after=["return c"],
         ),
+    ]
+
+
+def _system_kernels(ls: LinearSystem, fo: FirstOrder) -> list[Kernel]:
+    """``matrices``, ``first_order``, ``rhs`` and ``output_matrix``: the equations of motion in time."""
+    n = ls.M.shape[0]
+    n_out = len(ls.orders)
+    ysym = sp.Matrix([sp.Symbol(f"_y{i}") for i in range(2 * n)])
+    ydsym = sp.Matrix([sp.Symbol(f"_yd{i}") for i in range(2 * n)])
+    rhs = fo.A0 * ysym + fo.A1 * ydsym + fo.B * sp.Symbol("u")
+    return [
         Kernel(
             "matrices",
             ("p",),
@@ -133,6 +184,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             ],
             before=[f"{m} = np.zeros(({n}, {n}))" for m in ("M", "C", "K", "Kd")] + [f"b = np.zeros({n})"],
             after=["return M, C, K, Kd, b"],
+            jit=False,
         ),
         Kernel(
             "first_order",
@@ -142,6 +194,7 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             before=[f"A0 = np.zeros(({2 * n}, {2 * n}))", f"A1 = np.zeros(({2 * n}, {2 * n}))"]
             + [f"B = np.zeros({2 * n})"],
             after=["return A0, A1, B"],
+            jit=False,
         ),
         Kernel(
             "rhs",
@@ -157,80 +210,87 @@ def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kerne
             [_matrix_fill("O", ls.outputs)],
             before=[f"O = np.zeros(({n_out}, {n}))"],
             after=["return O"],
-        ),
-        Kernel(
-            "transfer_coeffs",
-            ("p",),
-            "Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q).",
-            [
-                [(f"NP[{k}, {j}]", c) for k, row in enumerate(NP) for j, c in enumerate(row) if c != 0]
-                + [(f"NQ[{k}, {j}]", c) for k, row in enumerate(NQ) for j, c in enumerate(row) if c != 0]
-            ],
-            before=[f"NP = np.zeros(({n_out}, {n_num}))", f"NQ = np.zeros(({n_out}, {n_num}))"],
-            after=["return NP, NQ"],
+            jit=False,
         ),
     ]
 
 
-_TEMPLATE_KERNELS = '''
-@njit(cache=True)
-def polyval(c, x):
-    """Horner evaluation of sum c[k] x^(n-1-k) (coefficients highest first) at real or complex x."""
-    acc = 0.0 * x
-    for k in range(c.shape[0]):
-        acc = acc * x + c[k]
-    return acc
+def _transfer_kernel(ls: LinearSystem, ch: Characteristic) -> Kernel:
+    """``transfer_coeffs``: the numerators of every output's transfer function, padded to one length."""
+    n_out = len(ls.orders)
+    n_num = max(max(len(c) for c in ch.numerators_P), max(len(c) for c in ch.numerators_Q))
+    NP = [_pad(c, n_num) for c in ch.numerators_P]
+    NQ = [_pad(c, n_num) for c in ch.numerators_Q]
+    return Kernel(
+        "transfer_coeffs",
+        ("p",),
+        "Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q).",
+        [
+            [(f"NP[{k}, {j}]", c) for k, row in enumerate(NP) for j, c in enumerate(row) if c != 0]
+            + [(f"NQ[{k}, {j}]", c) for k, row in enumerate(NQ) for j, c in enumerate(row) if c != 0]
+        ],
+        before=[f"NP = np.zeros(({n_out}, {n_num}))", f"NQ = np.zeros(({n_out}, {n_num}))"],
+        after=["return NP, NQ"],
+        jit=False,
+    )
 
 
-@njit(cache=True)
-def ratio(n, d):
-    """n / d for complex values; nan + nan i where d is exactly 0 (a pole), never an error."""
-    if d == 0:
-        return complex(np.nan, np.nan)
-    return n / d
+def _kernels(ls: LinearSystem, ch: Characteristic, fo: FirstOrder) -> list[Kernel]:
+    """Every model-specific kernel, in the order of the module."""
+    return _determinant_kernels(ch) + _imaginary_axis_kernels(ch) + _system_kernels(ls, fo) + [_transfer_kernel(ls, ch)]
 
 
-@njit(cache=True)
-def transfer(s, g, tau, p, out):
-    """Write every output's transfer function to the excitation at complex s into out (complex).
-
-    At a root of det A (a pole) the values are nan, not an error.
-    """
-    P, Q = char_coeffs(p)
-    NP, NQ = transfer_coeffs(p)
-    E = g * cmath.exp(-s * tau)
-    D = polyval(P, s) + E * polyval(Q, s)
-    for k in range(NP.shape[0]):
-        out[k] = ratio(polyval(NP[k], s) + E * polyval(NQ[k], s), D)
-    return out
-
-
-@njit(cache=True)
-def frf(w, g, tau, p):
-    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex array.
-
-    At a pole on the axis (e.g. s = 0 when g = -P(0)/Q(0)) the values are nan, not an error.
-    """
-    P, Q = char_coeffs(p)
-    NP, NQ = transfer_coeffs(p)
-    H = np.empty((NP.shape[0], w.shape[0]), dtype=np.complex128)
-    for j in range(w.shape[0]):
-        s = 1j * w[j]
-        E = g * cmath.exp(-s * tau)
-        D = polyval(P, s) + E * polyval(Q, s)
-        for k in range(NP.shape[0]):
-            H[k, j] = ratio(polyval(NP[k], s) + E * polyval(NQ[k], s), D)
-    return H
-'''
+def _wrappers() -> list[Kernel]:
+    """``transfer`` and ``frf``: the model's coefficients handed to ``halfcar_sym.runtime``."""
+    coeffs = ["P, Q = char_coeffs(p)", "NP, NQ = transfer_coeffs(p)"]
+    return [
+        Kernel(
+            "transfer",
+            ("s", "g", "tau", "p", "out"),
+            "Write each output's transfer function at complex s into out (complex); nan at a pole.",
+            before=coeffs,
+            after=["return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)"],
+            jit=False,
+        ),
+        Kernel(
+            "frf",
+            ("w", "g", "tau", "p"),
+            "Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole.",
+            before=coeffs,
+            after=["return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)"],
+            jit=False,
+        ),
+    ]
 
 
 def _pretty(expr: sp.Expr) -> str:
     return sp.pretty(expr, use_unicode=False, wrap_line=False)
 
 
+def _string(text: str, indent: str) -> list[str]:
+    """A string literal as lines of implicitly concatenated pieces, each under ``WIDTH`` characters."""
+    step = WIDTH - len(indent) - 10
+    pieces = [text[k : k + step] for k in range(0, len(text), step)] or [""]
+    if len(pieces) == 1:
+        return [indent + repr(text)]
+    return [indent + "("] + [indent + INDENT + repr(piece) for piece in pieces] + [indent + ")"]
+
+
+def _tuple(items: list) -> str:
+    """A tuple literal: on one line if short, else one item a line (long strings split)."""
+    text = repr(tuple(items))
+    if len(text) <= WIDTH - 25:
+        return text
+    lines = ["("]
+    for item in items:
+        item_lines = _string(item, INDENT) if isinstance(item, str) else [INDENT + repr(item)]
+        item_lines[-1] += ","
+        lines += item_lines
+    return "\n".join(lines + [")"])
+
+
 def _metadata(model: Model, ls: LinearSystem, ch: Characteristic) -> str:
-    def tup(items: list) -> str:
-        return repr(tuple(items))
+    tup = _tuple
 
     pars = model.parameters
     lines = [
@@ -269,7 +329,8 @@ def render(model: Model, source: str) -> str:
     ls = linear_system(model)
     ch = characteristic(ls)
     fo = first_order(ls)
-    names: dict[sp.Symbol, str] = {par.symbol: f"p[{i}]" for i, par in enumerate(model.parameters)}
+    names = _parameter_names(model)
+    params = [(i, name) for i, name in enumerate(names.values()) if name != f"p[{i}]"]
     n2 = 2 * len(model.coordinates)
     names.update({sp.Symbol(f"_y{i}"): f"y[{i}]" for i in range(n2)})
     names.update({sp.Symbol(f"_yd{i}"): f"yd[{i}]" for i in range(n2)})
@@ -286,10 +347,17 @@ def render(model: Model, source: str) -> str:
         "Parameter array p (float64), in this order:\n"
         f"{table}\n"
         f"Gain g in {model.feedback.gain_unit}, delay tau in s, complex s in 1/s, w in rad/s.\n"
+        f"Shared helpers from halfcar_sym.runtime, version {runtime.VERSION} (RUNTIME_VERSION).\n"
         '"""\n\n'
         "import cmath\n\n"
         "import numpy as np\n"
         "from numba import njit\n\n"
+        "from halfcar_sym.runtime import frf_from_coeffs, transfer_from_coeffs\n\n"
+        f"RUNTIME_VERSION = {runtime.VERSION}\n\n"
     )
-    body = "\n\n".join(k.render(printer) for k in _kernels(ls, ch, fo))
-    return header + _metadata(model, ls, ch) + "\n\n" + body + "\n" + _TEMPLATE_KERNELS
+    kernels = _kernels(ls, ch, fo)
+    for k in kernels:
+        if "p" in k.args:  # plain-Python kernels compute on Python floats (several times faster than numpy scalars)
+            k.inputs = [f"{name} = p[{i}]" if k.jit else f"{name} = float(p[{i}])" for i, name in params]
+    body = "\n\n".join(k.render(printer) for k in kernels + _wrappers())
+    return header + _metadata(model, ls, ch) + "\n\n" + body

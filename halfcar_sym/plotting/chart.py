@@ -7,6 +7,9 @@ import numpy as np
 from halfcar_sym.stability.chart import ChartResult
 from halfcar_sym.stability.crossing import crossing_curves
 
+#: Crossing curves per gain branch beyond which the figure could not tell them apart (a long delay window).
+MAX_CURVES = 60
+
 
 def _curve_segments(gains: np.ndarray, delays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """NaN-separated polyline through ``(gains, delays)``, broken where the phase wraps (a jump in delay)."""
@@ -52,8 +55,13 @@ def _draw_real_root_boundary(ax, model, p, margin: float, t_lo: float, t_hi: flo
     ax.plot(g, ts, color="tab:red", linewidth=1.2, label=label)
 
 
-def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float, float] | None = None):
-    """Figure of ``result``: shaded stable region, crossing curves (margin 0) or crossing points, boundaries."""
+def chart_figure(
+    model, p: np.ndarray, result: ChartResult, mark: tuple[float, float] | None = None, mark_label: str = "marked point"
+):
+    """Figure of ``result``: shaded stable region, crossing curves (margin 0) or crossing points, boundaries.
+
+    ``mark``: a ``(g, tau)`` drawn as a star, labelled ``mark_label (g, tau)`` (if inside the window).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -87,10 +95,14 @@ def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float
         w = np.geomspace(1e-3, 1e4, 40001)
         gain_only = crossing_curves(model, p, w, n_k=1).gain
         w_top = float(w[gain_only <= top].max()) if np.any(gain_only <= top) else 0.0
-        n_k = min(int(np.ceil(t_hi * w_top / (2 * np.pi))) + 1, 400)
-        curves = crossing_curves(model, p, w, n_k=n_k)
+        n_k = int(np.ceil(t_hi * w_top / (2 * np.pi))) + 1
+        drawn = n_k <= MAX_CURVES
+        curves = crossing_curves(model, p, w, n_k=n_k if drawn else 0)
         keep = curves.gain <= top
         labelled = False
+        if not drawn:
+            ax.plot([], [], color="black", linewidth=0.8,
+                    label=f"crossing curves T_k(w) not drawn: {n_k} per branch, denser than the figure shows")
         for sign, branch in ((1.0, curves.delay_positive), (-1.0, curves.delay_negative)):
             for k in range(branch.shape[0]):
                 tk = np.where(keep & (branch[k] >= t_lo) & (branch[k] <= t_hi), branch[k], np.nan)
@@ -110,9 +122,9 @@ def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float
         ax.plot(ev_g, result.event_delay, ".", color="black", markersize=1.5,
                 label=f"delays at which a root crosses Re s = -{result.margin:g} (per grid gain)")
     _draw_real_root_boundary(ax, model, p, result.margin, t_lo, t_hi, (g_lo, g_hi), unit)
-    if optimum is not None and g_lo <= optimum[0] <= g_hi and t_lo <= optimum[1] <= t_hi:
-        ax.plot(*optimum, marker="*", color="tab:orange", markersize=13, markeredgecolor="black", linestyle="none",
-                label=f"paper's optimum ({optimum[0]:.6g} {unit}, {optimum[1]:g} s)")
+    if mark is not None and g_lo <= mark[0] <= g_hi and t_lo <= mark[1] <= t_hi:
+        ax.plot(*mark, marker="*", color="tab:orange", markersize=13, markeredgecolor="black", linestyle="none",
+                label=f"{mark_label} ({mark[0]:.6g} {unit}, {mark[1]:g} s)")
     ax.set_xlim(g_lo, g_hi)
     ax.set_ylim(t_lo, t_hi)
     ax.set_xlabel(f"gain g ({unit})")
