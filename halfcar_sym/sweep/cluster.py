@@ -15,6 +15,7 @@ exactly once, whatever ran twice.
 from __future__ import annotations
 
 import contextlib
+import copy
 import logging
 import os
 import signal
@@ -22,6 +23,7 @@ import threading
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
+import dask
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 
 #: Environment of every LocalCluster worker process: one thread for numba and BLAS.
@@ -30,6 +32,18 @@ WORKER_ENV = {
     "OMP_NUM_THREADS": "1",
     "OPENBLAS_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",
+}
+
+
+#: dask settings of a LocalCluster (scheduler and nannies in this process, workers in their own): no
+#: statistical profiler in the workers (it takes the GIL every 10 ms beside the running chunk, about 15 % of
+#: a worker's time here), and the event-loop tick, system and memory monitors at a slower pace.  Measured on
+#: 2 cores: the driver's idle CPU drops from 5-6 % of a core to 1.3-1.6 %, a sample from 69-74 us to 57-59 us.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
 }
 
 
@@ -54,9 +68,11 @@ class WarmKernels(WorkerPlugin):
         import numba
 
         numba.set_num_threads(1)
-        from halfcar_sym.sweep.run import warm_up
+        from halfcar_sym.sweep.chunk import warm_up
 
         warm_up(self.model, self.analysis, self.gain, self.delay, self.delay_max)
+        with contextlib.suppress(ImportError):  # the Parquet writer, imported once here rather than in a task
+            import pyarrow.parquet  # noqa: F401
 
 
 def dask_setup(worker: Any = None) -> None:
@@ -93,16 +109,20 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout: f
             client.close()
         return
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        scheduler_kwargs={"dashboard_address": ":0"},  # HTTP endpoint on a free port (no clash on 8787)
-        silence_logs=logging.ERROR,
-        env=dict(WORKER_ENV),
-        preload=[__name__],
-    )
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):  # read when the scheduler and the nannies start
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": ":0"},  # HTTP endpoint on a free port (no clash on 8787)
+            silence_logs=logging.ERROR,
+            env=dict(WORKER_ENV),
+            preload=[__name__],
+            # A nanny hands its config to every worker it starts, a replacement too; its own copy is shallow
+            # (it would see the settings undone when this block ends), so give it a deep one.
+            config=copy.deepcopy(dask.config.config),
+        )
     try:
         client = Client(cluster, set_as_default=False)
         try:
@@ -124,6 +144,12 @@ def warm_workers(client: Client, plugin: WarmKernels) -> None:
             f"the cluster's workers could not run the {plugin.model} kernels ({type(exc).__name__}: {exc}); "
             "is halfcar-sym installed on them?"
         ) from None
+
+
+def unwarm_workers(client: Client) -> None:
+    """Remove the warm-up plugin again (a cluster that was there before is left as it was found)."""
+    with contextlib.suppress(Exception):
+        client.unregister_worker_plugin(WarmKernels.name)
 
 
 def total_threads(client: Client) -> int:
@@ -174,6 +200,7 @@ def map_chunks(
             client.cancel([future for _, future in live.values()])
 
 __all__ = [
+    "LOCAL_CLUSTER_CONFIG",
     "WORKER_ENV",
     "SchedulerUnreachable",
     "WarmKernels",
@@ -181,5 +208,6 @@ __all__ = [
     "connect",
     "map_chunks",
     "total_threads",
+    "unwarm_workers",
     "warm_workers",
 ]
