@@ -17,6 +17,7 @@ Parameter array p (float64), in this order:
     p[10] csf    N s/m    default 1500       >= 0  front suspension damping
     p[11] csr    N s/m    default 1500       >= 0  rear suspension damping
 Gain g in N/m, delay tau in s, complex s in 1/s, w in rad/s.
+Shared helpers from halfcar_sym.runtime, version 1 (RUNTIME_VERSION).
 """
 
 import cmath
@@ -24,19 +25,100 @@ import cmath
 import numpy as np
 from numba import njit
 
+from halfcar_sym.runtime import frf_from_coeffs, transfer_from_coeffs
+
+RUNTIME_VERSION = 1
+
 MODEL_NAME = 'halfcar'
 DESCRIPTION = '3-DOF half-car at idle (engine, body bounce, pitch), Lagrange derivation'
-PARAM_NAMES = ('Lf', 'Lr', 'Le', 'mc', 'Ic', 'me', 'ke', 'ksf', 'ksr', 'ce', 'csf', 'csr')
-PARAM_UNITS = ('m', 'm', 'm', 'kg', 'kg m^2', 'kg', 'N/m', 'N/m', 'N/m', 'N s/m', 'N s/m', 'N s/m')
-PARAM_DEFAULTS = (1.3, 1.5, 1.4, 690.0, 1222.0, 60.0, 150000.0, 17000.0, 22000.0, 1100.0, 1500.0, 1500.0)
-PARAM_CONSTRAINTS = ('>= 0', '>= 0', '>= 0', '> 0', '> 0', '> 0', '>= 0', '>= 0', '>= 0', '>= 0', '>= 0', '>= 0')
-PARAM_DESCRIPTIONS = ('body centroid to front axle', 'body centroid to rear axle', 'body centroid to engine mount (forward)', 'body mass', 'body pitch moment of inertia', 'engine mass', 'engine mount stiffness', 'front suspension stiffness', 'rear suspension stiffness', 'engine mount damping', 'front suspension damping', 'rear suspension damping')
+PARAM_NAMES = (
+    'Lf',
+    'Lr',
+    'Le',
+    'mc',
+    'Ic',
+    'me',
+    'ke',
+    'ksf',
+    'ksr',
+    'ce',
+    'csf',
+    'csr',
+)
+PARAM_UNITS = (
+    'm',
+    'm',
+    'm',
+    'kg',
+    'kg m^2',
+    'kg',
+    'N/m',
+    'N/m',
+    'N/m',
+    'N s/m',
+    'N s/m',
+    'N s/m',
+)
+PARAM_DEFAULTS = (
+    1.3,
+    1.5,
+    1.4,
+    690.0,
+    1222.0,
+    60.0,
+    150000.0,
+    17000.0,
+    22000.0,
+    1100.0,
+    1500.0,
+    1500.0,
+)
+PARAM_CONSTRAINTS = (
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '> 0',
+    '> 0',
+    '> 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+    '>= 0',
+)
+PARAM_DESCRIPTIONS = (
+    'body centroid to front axle',
+    'body centroid to rear axle',
+    'body centroid to engine mount (forward)',
+    'body mass',
+    'body pitch moment of inertia',
+    'engine mass',
+    'engine mount stiffness',
+    'front suspension stiffness',
+    'rear suspension stiffness',
+    'engine mount damping',
+    'front suspension damping',
+    'rear suspension damping',
+)
 COORDINATES = ('x_e', 'x_c', 'theta')
 COORDINATE_UNITS = ('m', 'm', 'rad')
-OUTPUT_NAMES = ('body_displacement', 'pitch_angle', 'engine_displacement', 'body_acceleration', 'pitch_acceleration')
+OUTPUT_NAMES = (
+    'body_displacement',
+    'pitch_angle',
+    'engine_displacement',
+    'body_acceleration',
+    'pitch_acceleration',
+)
 OUTPUT_UNITS = ('m', 'rad', 'm', 'm/s^2', 'rad/s^2')
 OUTPUT_ORDERS = (0, 0, 0, 2, 2)
-OUTPUT_DESCRIPTIONS = ('body centroid vertical displacement', 'body pitch angle', 'engine vertical displacement', 'body centroid vertical acceleration', 'body pitch angular acceleration')
+OUTPUT_DESCRIPTIONS = (
+    'body centroid vertical displacement',
+    'body pitch angle',
+    'engine vertical displacement',
+    'body centroid vertical acceleration',
+    'body pitch angular acceleration',
+)
 EXCITATION = 'f_d'
 EXCITATION_UNIT = 'N'
 GAIN_UNIT = 'N/m'
@@ -44,70 +126,257 @@ FEEDBACK = 'actuator between engine and mount: f = g x_e(t - tau)'
 N_DOF = 3
 DEGREE_P = 6
 DEGREE_Q = 4
-P_SYMBOLIC = ('Ic*mc*me', 'Ic*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le**2*ce*mc*me + Lf**2*csf*mc*me + Lr**2*csr*mc*me', 'Ic*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*ke*me + Ic*ksf*me + Ic*ksr*me + Le**2*ce*csf*me + Le**2*ce*csr*me + Le**2*ke*mc*me - 2*Le*Lf*ce*csf*me + 2*Le*Lr*ce*csr*me + Lf**2*ce*csf*mc + Lf**2*ce*csf*me + Lf**2*csf*csr*me + Lf**2*ksf*mc*me + 2*Lf*Lr*csf*csr*me + Lr**2*ce*csr*mc + Lr**2*ce*csr*me + Lr**2*csf*csr*me + Lr**2*ksr*mc*me', 'Ic*ce*ksf + Ic*ce*ksr + Ic*csf*ke + Ic*csr*ke + Le**2*ce*ksf*me + Le**2*ce*ksr*me + Le**2*csf*ke*me + Le**2*csr*ke*me - 2*Le*Lf*ce*ksf*me - 2*Le*Lf*csf*ke*me + 2*Le*Lr*ce*ksr*me + 2*Le*Lr*csr*ke*me + Lf**2*ce*csf*csr + Lf**2*ce*ksf*mc + Lf**2*ce*ksf*me + Lf**2*csf*ke*mc + Lf**2*csf*ke*me + Lf**2*csf*ksr*me + Lf**2*csr*ksf*me + 2*Lf*Lr*ce*csf*csr + 2*Lf*Lr*csf*ksr*me + 2*Lf*Lr*csr*ksf*me + Lr**2*ce*csf*csr + Lr**2*ce*ksr*mc + Lr**2*ce*ksr*me + Lr**2*csf*ksr*me + Lr**2*csr*ke*mc + Lr**2*csr*ke*me + Lr**2*csr*ksf*me', 'Ic*ke*ksf + Ic*ke*ksr + Le**2*ke*ksf*me + Le**2*ke*ksr*me - 2*Le*Lf*ke*ksf*me + 2*Le*Lr*ke*ksr*me + Lf**2*ce*csf*ksr + Lf**2*ce*csr*ksf + Lf**2*csf*csr*ke + Lf**2*ke*ksf*mc + Lf**2*ke*ksf*me + Lf**2*ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr*ce*csr*ksf + 2*Lf*Lr*csf*csr*ke + 2*Lf*Lr*ksf*ksr*me + Lr**2*ce*csf*ksr + Lr**2*ce*csr*ksf + Lr**2*csf*csr*ke + Lr**2*ke*ksr*mc + Lr**2*ke*ksr*me + Lr**2*ksf*ksr*me', 'Lf**2*ce*ksf*ksr + Lf**2*csf*ke*ksr + Lf**2*csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*csf*ke*ksr + 2*Lf*Lr*csr*ke*ksf + Lr**2*ce*ksf*ksr + Lr**2*csf*ke*ksr + Lr**2*csr*ke*ksf', 'Lf**2*ke*ksf*ksr + 2*Lf*Lr*ke*ksf*ksr + Lr**2*ke*ksf*ksr')
-Q_SYMBOLIC = ('Ic*mc', 'Ic*csf + Ic*csr + Lf**2*csf*mc + Lr**2*csr*mc', 'Ic*ksf + Ic*ksr + Lf**2*csf*csr + Lf**2*ksf*mc + 2*Lf*Lr*csf*csr + Lr**2*csf*csr + Lr**2*ksr*mc', 'Lf**2*csf*ksr + Lf**2*csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr**2*csf*ksr + Lr**2*csr*ksf', 'Lf**2*ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr**2*ksf*ksr')
-P_LATEX = ('Ic mc me', 'Ic ce mc + Ic ce me + Ic csf me + Ic csr me + Le^{2} ce mc me + Lf^{2} csf mc me + Lr^{2} csr mc me', 'Ic ce csf + Ic ce csr + Ic ke mc + Ic ke me + Ic ksf me + Ic ksr me + Le^{2} ce csf me + Le^{2} ce csr me + Le^{2} ke mc me - 2 Le Lf ce csf me + 2 Le Lr ce csr me + Lf^{2} ce csf mc + Lf^{2} ce csf me + Lf^{2} csf csr me + Lf^{2} ksf mc me + 2 Lf Lr csf csr me + Lr^{2} ce csr mc + Lr^{2} ce csr me + Lr^{2} csf csr me + Lr^{2} ksr mc me', 'Ic ce ksf + Ic ce ksr + Ic csf ke + Ic csr ke + Le^{2} ce ksf me + Le^{2} ce ksr me + Le^{2} csf ke me + Le^{2} csr ke me - 2 Le Lf ce ksf me - 2 Le Lf csf ke me + 2 Le Lr ce ksr me + 2 Le Lr csr ke me + Lf^{2} ce csf csr + Lf^{2} ce ksf mc + Lf^{2} ce ksf me + Lf^{2} csf ke mc + Lf^{2} csf ke me + Lf^{2} csf ksr me + Lf^{2} csr ksf me + 2 Lf Lr ce csf csr + 2 Lf Lr csf ksr me + 2 Lf Lr csr ksf me + Lr^{2} ce csf csr + Lr^{2} ce ksr mc + Lr^{2} ce ksr me + Lr^{2} csf ksr me + Lr^{2} csr ke mc + Lr^{2} csr ke me + Lr^{2} csr ksf me', 'Ic ke ksf + Ic ke ksr + Le^{2} ke ksf me + Le^{2} ke ksr me - 2 Le Lf ke ksf me + 2 Le Lr ke ksr me + Lf^{2} ce csf ksr + Lf^{2} ce csr ksf + Lf^{2} csf csr ke + Lf^{2} ke ksf mc + Lf^{2} ke ksf me + Lf^{2} ksf ksr me + 2 Lf Lr ce csf ksr + 2 Lf Lr ce csr ksf + 2 Lf Lr csf csr ke + 2 Lf Lr ksf ksr me + Lr^{2} ce csf ksr + Lr^{2} ce csr ksf + Lr^{2} csf csr ke + Lr^{2} ke ksr mc + Lr^{2} ke ksr me + Lr^{2} ksf ksr me', 'Lf^{2} ce ksf ksr + Lf^{2} csf ke ksr + Lf^{2} csr ke ksf + 2 Lf Lr ce ksf ksr + 2 Lf Lr csf ke ksr + 2 Lf Lr csr ke ksf + Lr^{2} ce ksf ksr + Lr^{2} csf ke ksr + Lr^{2} csr ke ksf', 'Lf^{2} ke ksf ksr + 2 Lf Lr ke ksf ksr + Lr^{2} ke ksf ksr')
-Q_LATEX = ('Ic mc', 'Ic csf + Ic csr + Lf^{2} csf mc + Lr^{2} csr mc', 'Ic ksf + Ic ksr + Lf^{2} csf csr + Lf^{2} ksf mc + 2 Lf Lr csf csr + Lr^{2} csf csr + Lr^{2} ksr mc', 'Lf^{2} csf ksr + Lf^{2} csr ksf + 2 Lf Lr csf ksr + 2 Lf Lr csr ksf + Lr^{2} csf ksr + Lr^{2} csr ksf', 'Lf^{2} ksf ksr + 2 Lf Lr ksf ksr + Lr^{2} ksf ksr')
-P_PRETTY = ('Ic*mc*me', '                                                2              2               2          \nIc*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le *ce*mc*me + Lf *csf*mc*me + Lr *csr*mc*me', '                                                                        2               2               2                                                      2               2               2                2                                    2               2               2                2          \nIc*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*ke*me + Ic*ksf*me + Ic*ksr*me + Le *ce*csf*me + Le *ce*csr*me + Le *ke*mc*me - 2*Le*Lf*ce*csf*me + 2*Le*Lr*ce*csr*me + Lf *ce*csf*mc + Lf *ce*csf*me + Lf *csf*csr*me + Lf *ksf*mc*me + 2*Lf*Lr*csf*csr*me + Lr *ce*csr*mc + Lr *ce*csr*me + Lr *csf*csr*me + Lr *ksr*mc*me', '                                                  2               2               2               2                                                                                               2                2               2               2               2               2                2                                                                               2                2               2               2                2               2               2           \nIc*ce*ksf + Ic*ce*ksr + Ic*csf*ke + Ic*csr*ke + Le *ce*ksf*me + Le *ce*ksr*me + Le *csf*ke*me + Le *csr*ke*me - 2*Le*Lf*ce*ksf*me - 2*Le*Lf*csf*ke*me + 2*Le*Lr*ce*ksr*me + 2*Le*Lr*csr*ke*me + Lf *ce*csf*csr + Lf *ce*ksf*mc + Lf *ce*ksf*me + Lf *csf*ke*mc + Lf *csf*ke*me + Lf *csf*ksr*me + Lf *csr*ksf*me + 2*Lf*Lr*ce*csf*csr + 2*Lf*Lr*csf*ksr*me + 2*Lf*Lr*csr*ksf*me + Lr *ce*csf*csr + Lr *ce*ksr*mc + Lr *ce*ksr*me + Lr *csf*ksr*me + Lr *csr*ke*mc + Lr *csr*ke*me + Lr *csr*ksf*me', '                          2               2                                                       2                2                2                2               2               2                                                                                                    2                2                2                2               2               2           \nIc*ke*ksf + Ic*ke*ksr + Le *ke*ksf*me + Le *ke*ksr*me - 2*Le*Lf*ke*ksf*me + 2*Le*Lr*ke*ksr*me + Lf *ce*csf*ksr + Lf *ce*csr*ksf + Lf *csf*csr*ke + Lf *ke*ksf*mc + Lf *ke*ksf*me + Lf *ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr*ce*csr*ksf + 2*Lf*Lr*csf*csr*ke + 2*Lf*Lr*ksf*ksr*me + Lr *ce*csf*ksr + Lr *ce*csr*ksf + Lr *csf*csr*ke + Lr *ke*ksr*mc + Lr *ke*ksr*me + Lr *ksf*ksr*me', '  2                2                2                                                                               2                2                2           \nLf *ce*ksf*ksr + Lf *csf*ke*ksr + Lf *csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*csf*ke*ksr + 2*Lf*Lr*csr*ke*ksf + Lr *ce*ksf*ksr + Lr *csf*ke*ksr + Lr *csr*ke*ksf', '  2                                     2           \nLf *ke*ksf*ksr + 2*Lf*Lr*ke*ksf*ksr + Lr *ke*ksf*ksr')
-Q_PRETTY = ('Ic*mc', '                    2            2       \nIc*csf + Ic*csr + Lf *csf*mc + Lr *csr*mc', '                    2             2                              2             2       \nIc*ksf + Ic*ksr + Lf *csf*csr + Lf *ksf*mc + 2*Lf*Lr*csf*csr + Lr *csf*csr + Lr *ksr*mc', '  2             2                                                 2             2        \nLf *csf*ksr + Lf *csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr *csf*ksr + Lr *csr*ksf', '  2                               2        \nLf *ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr *ksf*ksr')
+P_SYMBOLIC = (
+    'Ic*mc*me',
+    (
+        'Ic*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le**2*ce*mc*me + Lf**2*csf*mc*me + Lr**2'
+        '*csr*mc*me'
+    ),
+    (
+        'Ic*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*ke*me + Ic*ksf*me + Ic*ksr*me + Le**2*ce*csf*me '
+        '+ Le**2*ce*csr*me + Le**2*ke*mc*me - 2*Le*Lf*ce*csf*me + 2*Le*Lr*ce*csr*me + Lf**2*ce*'
+        'csf*mc + Lf**2*ce*csf*me + Lf**2*csf*csr*me + Lf**2*ksf*mc*me + 2*Lf*Lr*csf*csr*me + L'
+        'r**2*ce*csr*mc + Lr**2*ce*csr*me + Lr**2*csf*csr*me + Lr**2*ksr*mc*me'
+    ),
+    (
+        'Ic*ce*ksf + Ic*ce*ksr + Ic*csf*ke + Ic*csr*ke + Le**2*ce*ksf*me + Le**2*ce*ksr*me + Le'
+        '**2*csf*ke*me + Le**2*csr*ke*me - 2*Le*Lf*ce*ksf*me - 2*Le*Lf*csf*ke*me + 2*Le*Lr*ce*k'
+        'sr*me + 2*Le*Lr*csr*ke*me + Lf**2*ce*csf*csr + Lf**2*ce*ksf*mc + Lf**2*ce*ksf*me + Lf*'
+        '*2*csf*ke*mc + Lf**2*csf*ke*me + Lf**2*csf*ksr*me + Lf**2*csr*ksf*me + 2*Lf*Lr*ce*csf*'
+        'csr + 2*Lf*Lr*csf*ksr*me + 2*Lf*Lr*csr*ksf*me + Lr**2*ce*csf*csr + Lr**2*ce*ksr*mc + L'
+        'r**2*ce*ksr*me + Lr**2*csf*ksr*me + Lr**2*csr*ke*mc + Lr**2*csr*ke*me + Lr**2*csr*ksf*'
+        'me'
+    ),
+    (
+        'Ic*ke*ksf + Ic*ke*ksr + Le**2*ke*ksf*me + Le**2*ke*ksr*me - 2*Le*Lf*ke*ksf*me + 2*Le*L'
+        'r*ke*ksr*me + Lf**2*ce*csf*ksr + Lf**2*ce*csr*ksf + Lf**2*csf*csr*ke + Lf**2*ke*ksf*mc'
+        ' + Lf**2*ke*ksf*me + Lf**2*ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr*ce*csr*ksf + 2*Lf'
+        '*Lr*csf*csr*ke + 2*Lf*Lr*ksf*ksr*me + Lr**2*ce*csf*ksr + Lr**2*ce*csr*ksf + Lr**2*csf*'
+        'csr*ke + Lr**2*ke*ksr*mc + Lr**2*ke*ksr*me + Lr**2*ksf*ksr*me'
+    ),
+    (
+        'Lf**2*ce*ksf*ksr + Lf**2*csf*ke*ksr + Lf**2*csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*'
+        'csf*ke*ksr + 2*Lf*Lr*csr*ke*ksf + Lr**2*ce*ksf*ksr + Lr**2*csf*ke*ksr + Lr**2*csr*ke*k'
+        'sf'
+    ),
+    'Lf**2*ke*ksf*ksr + 2*Lf*Lr*ke*ksf*ksr + Lr**2*ke*ksf*ksr',
+)
+Q_SYMBOLIC = (
+    'Ic*mc',
+    'Ic*csf + Ic*csr + Lf**2*csf*mc + Lr**2*csr*mc',
+    (
+        'Ic*ksf + Ic*ksr + Lf**2*csf*csr + Lf**2*ksf*mc + 2*Lf*Lr*csf*csr + Lr**2*csf*csr + Lr*'
+        '*2*ksr*mc'
+    ),
+    (
+        'Lf**2*csf*ksr + Lf**2*csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr**2*csf*ksr + Lr'
+        '**2*csr*ksf'
+    ),
+    'Lf**2*ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr**2*ksf*ksr',
+)
+P_LATEX = (
+    'Ic mc me',
+    (
+        'Ic ce mc + Ic ce me + Ic csf me + Ic csr me + Le^{2} ce mc me + Lf^{2} csf mc me + Lr^'
+        '{2} csr mc me'
+    ),
+    (
+        'Ic ce csf + Ic ce csr + Ic ke mc + Ic ke me + Ic ksf me + Ic ksr me + Le^{2} ce csf me'
+        ' + Le^{2} ce csr me + Le^{2} ke mc me - 2 Le Lf ce csf me + 2 Le Lr ce csr me + Lf^{2}'
+        ' ce csf mc + Lf^{2} ce csf me + Lf^{2} csf csr me + Lf^{2} ksf mc me + 2 Lf Lr csf csr'
+        ' me + Lr^{2} ce csr mc + Lr^{2} ce csr me + Lr^{2} csf csr me + Lr^{2} ksr mc me'
+    ),
+    (
+        'Ic ce ksf + Ic ce ksr + Ic csf ke + Ic csr ke + Le^{2} ce ksf me + Le^{2} ce ksr me + '
+        'Le^{2} csf ke me + Le^{2} csr ke me - 2 Le Lf ce ksf me - 2 Le Lf csf ke me + 2 Le Lr '
+        'ce ksr me + 2 Le Lr csr ke me + Lf^{2} ce csf csr + Lf^{2} ce ksf mc + Lf^{2} ce ksf m'
+        'e + Lf^{2} csf ke mc + Lf^{2} csf ke me + Lf^{2} csf ksr me + Lf^{2} csr ksf me + 2 Lf'
+        ' Lr ce csf csr + 2 Lf Lr csf ksr me + 2 Lf Lr csr ksf me + Lr^{2} ce csf csr + Lr^{2} '
+        'ce ksr mc + Lr^{2} ce ksr me + Lr^{2} csf ksr me + Lr^{2} csr ke mc + Lr^{2} csr ke me'
+        ' + Lr^{2} csr ksf me'
+    ),
+    (
+        'Ic ke ksf + Ic ke ksr + Le^{2} ke ksf me + Le^{2} ke ksr me - 2 Le Lf ke ksf me + 2 Le'
+        ' Lr ke ksr me + Lf^{2} ce csf ksr + Lf^{2} ce csr ksf + Lf^{2} csf csr ke + Lf^{2} ke '
+        'ksf mc + Lf^{2} ke ksf me + Lf^{2} ksf ksr me + 2 Lf Lr ce csf ksr + 2 Lf Lr ce csr ks'
+        'f + 2 Lf Lr csf csr ke + 2 Lf Lr ksf ksr me + Lr^{2} ce csf ksr + Lr^{2} ce csr ksf + '
+        'Lr^{2} csf csr ke + Lr^{2} ke ksr mc + Lr^{2} ke ksr me + Lr^{2} ksf ksr me'
+    ),
+    (
+        'Lf^{2} ce ksf ksr + Lf^{2} csf ke ksr + Lf^{2} csr ke ksf + 2 Lf Lr ce ksf ksr + 2 Lf '
+        'Lr csf ke ksr + 2 Lf Lr csr ke ksf + Lr^{2} ce ksf ksr + Lr^{2} csf ke ksr + Lr^{2} cs'
+        'r ke ksf'
+    ),
+    'Lf^{2} ke ksf ksr + 2 Lf Lr ke ksf ksr + Lr^{2} ke ksf ksr',
+)
+Q_LATEX = (
+    'Ic mc',
+    'Ic csf + Ic csr + Lf^{2} csf mc + Lr^{2} csr mc',
+    (
+        'Ic ksf + Ic ksr + Lf^{2} csf csr + Lf^{2} ksf mc + 2 Lf Lr csf csr + Lr^{2} csf csr + '
+        'Lr^{2} ksr mc'
+    ),
+    (
+        'Lf^{2} csf ksr + Lf^{2} csr ksf + 2 Lf Lr csf ksr + 2 Lf Lr csr ksf + Lr^{2} csf ksr +'
+        ' Lr^{2} csr ksf'
+    ),
+    'Lf^{2} ksf ksr + 2 Lf Lr ksf ksr + Lr^{2} ksf ksr',
+)
+P_PRETTY = (
+    'Ic*mc*me',
+    (
+        '                                                2              2               2      '
+        '    \nIc*ce*mc + Ic*ce*me + Ic*csf*me + Ic*csr*me + Le *ce*mc*me + Lf *csf*mc*me + Lr *'
+        'csr*mc*me'
+    ),
+    (
+        '                                                                        2             '
+        '  2               2                                                      2            '
+        '   2               2                2                                    2            '
+        '   2               2                2          \nIc*ce*csf + Ic*ce*csr + Ic*ke*mc + Ic*'
+        'ke*me + Ic*ksf*me + Ic*ksr*me + Le *ce*csf*me + Le *ce*csr*me + Le *ke*mc*me - 2*Le*Lf'
+        '*ce*csf*me + 2*Le*Lr*ce*csr*me + Lf *ce*csf*mc + Lf *ce*csf*me + Lf *csf*csr*me + Lf *'
+        'ksf*mc*me + 2*Lf*Lr*csf*csr*me + Lr *ce*csr*mc + Lr *ce*csr*me + Lr *csf*csr*me + Lr *'
+        'ksr*mc*me'
+    ),
+    (
+        '                                                  2               2               2   '
+        '            2                                                                         '
+        '                      2                2               2               2              '
+        ' 2               2                2                                                   '
+        '                            2                2               2               2        '
+        '        2               2               2           \nIc*ce*ksf + Ic*ce*ksr + Ic*csf*ke'
+        ' + Ic*csr*ke + Le *ce*ksf*me + Le *ce*ksr*me + Le *csf*ke*me + Le *csr*ke*me - 2*Le*Lf'
+        '*ce*ksf*me - 2*Le*Lf*csf*ke*me + 2*Le*Lr*ce*ksr*me + 2*Le*Lr*csr*ke*me + Lf *ce*csf*cs'
+        'r + Lf *ce*ksf*mc + Lf *ce*ksf*me + Lf *csf*ke*mc + Lf *csf*ke*me + Lf *csf*ksr*me + L'
+        'f *csr*ksf*me + 2*Lf*Lr*ce*csf*csr + 2*Lf*Lr*csf*ksr*me + 2*Lf*Lr*csr*ksf*me + Lr *ce*'
+        'csf*csr + Lr *ce*ksr*mc + Lr *ce*ksr*me + Lr *csf*ksr*me + Lr *csr*ke*mc + Lr *csr*ke*'
+        'me + Lr *csr*ksf*me'
+    ),
+    (
+        '                          2               2                                           '
+        '            2                2                2                2               2      '
+        '         2                                                                            '
+        '                        2                2                2                2          '
+        '     2               2           \nIc*ke*ksf + Ic*ke*ksr + Le *ke*ksf*me + Le *ke*ksr*m'
+        'e - 2*Le*Lf*ke*ksf*me + 2*Le*Lr*ke*ksr*me + Lf *ce*csf*ksr + Lf *ce*csr*ksf + Lf *csf*'
+        'csr*ke + Lf *ke*ksf*mc + Lf *ke*ksf*me + Lf *ksf*ksr*me + 2*Lf*Lr*ce*csf*ksr + 2*Lf*Lr'
+        '*ce*csr*ksf + 2*Lf*Lr*csf*csr*ke + 2*Lf*Lr*ksf*ksr*me + Lr *ce*csf*ksr + Lr *ce*csr*ks'
+        'f + Lr *csf*csr*ke + Lr *ke*ksr*mc + Lr *ke*ksr*me + Lr *ksf*ksr*me'
+    ),
+    (
+        '  2                2                2                                                 '
+        '                              2                2                2           \nLf *ce*ks'
+        'f*ksr + Lf *csf*ke*ksr + Lf *csr*ke*ksf + 2*Lf*Lr*ce*ksf*ksr + 2*Lf*Lr*csf*ke*ksr + 2*'
+        'Lf*Lr*csr*ke*ksf + Lr *ce*ksf*ksr + Lr *csf*ke*ksr + Lr *csr*ke*ksf'
+    ),
+    (
+        '  2                                     2           \nLf *ke*ksf*ksr + 2*Lf*Lr*ke*ksf*k'
+        'sr + Lr *ke*ksf*ksr'
+    ),
+)
+Q_PRETTY = (
+    'Ic*mc',
+    '                    2            2       \nIc*csf + Ic*csr + Lf *csf*mc + Lr *csr*mc',
+    (
+        '                    2             2                              2             2      '
+        ' \nIc*ksf + Ic*ksr + Lf *csf*csr + Lf *ksf*mc + 2*Lf*Lr*csf*csr + Lr *csf*csr + Lr *ksr'
+        '*mc'
+    ),
+    (
+        '  2             2                                                 2             2     '
+        '   \nLf *csf*ksr + Lf *csr*ksf + 2*Lf*Lr*csf*ksr + 2*Lf*Lr*csr*ksf + Lr *csf*ksr + Lr *'
+        'csr*ksf'
+    ),
+    (
+        '  2                               2        \nLf *ksf*ksr + 2*Lf*Lr*ksf*ksr + Lr *ksf*ks'
+        'r'
+    ),
+)
 
 
-@njit(cache=True)
 def char_coeffs(p):
     """Coefficients of P(s) and Q(s), highest degree first: det A = P + g e^{-s tau} Q."""
+    # inputs
+    Lf = float(p[0])
+    Lr = float(p[1])
+    Le = float(p[2])
+    mc = float(p[3])
+    Ic = float(p[4])
+    me = float(p[5])
+    ke = float(p[6])
+    ksf = float(p[7])
+    ksr = float(p[8])
+    ce = float(p[9])
+    csf = float(p[10])
+    csr = float(p[11])
     P = np.zeros(7)
     Q = np.zeros(5)
-    x0 = p[4]*p[3]
-    x1 = p[4]*p[5]
-    x2 = p[4]*p[10]
-    x3 = p[4]*p[11]
-    x4 = p[2]**2
-    x5 = p[9]*p[5]
+    # intermediate terms (44)
+    x0 = Ic*mc
+    x1 = Ic*me
+    x2 = Ic*csf
+    x3 = Ic*csr
+    x4 = Le**2
+    x5 = ce*me
     x6 = x4*x5
-    x7 = p[0]**2
-    x8 = p[10]*x7
-    x9 = p[3]*x8
-    x10 = p[1]**2
-    x11 = p[11]*x10
-    x12 = p[3]*x11
-    x13 = p[4]*p[7]
-    x14 = p[4]*p[8]
-    x15 = p[6]*p[5]
+    x7 = Lf**2
+    x8 = csf*x7
+    x9 = mc*x8
+    x10 = Lr**2
+    x11 = csr*x10
+    x12 = mc*x11
+    x13 = Ic*ksf
+    x14 = Ic*ksr
+    x15 = ke*me
     x16 = x15*x4
-    x17 = p[11]*x8
-    x18 = p[7]*x7
-    x19 = p[3]*x18
-    x20 = p[10]*x11
-    x21 = p[8]*x10
-    x22 = p[3]*x21
-    x23 = 2*p[0]
-    x24 = p[2]*x5
+    x17 = csr*x8
+    x18 = ksf*x7
+    x19 = mc*x18
+    x20 = csf*x11
+    x21 = ksr*x10
+    x22 = mc*x21
+    x23 = 2*Lf
+    x24 = Le*x5
     x25 = x23*x24
-    x26 = 2*p[1]
+    x26 = 2*Lr
     x27 = x24*x26
-    x28 = p[1]*x23
-    x29 = p[10]*x28
-    x30 = p[11]*x29
-    x31 = p[8]*x8
-    x32 = p[11]*x18
-    x33 = p[10]*x21
-    x34 = p[7]*x11
-    x35 = p[2]*x15
+    x28 = Lr*x23
+    x29 = csf*x28
+    x30 = csr*x29
+    x31 = ksr*x8
+    x32 = csr*x18
+    x33 = csf*x21
+    x34 = ksf*x11
+    x35 = Le*x15
     x36 = x23*x35
     x37 = x26*x35
-    x38 = p[8]*x29
-    x39 = p[7]*x28
-    x40 = p[11]*x39
-    x41 = p[8]*x18
-    x42 = p[7]*x21
-    x43 = p[8]*x39
-    P[0] = p[5]*x0
-    P[1] = p[9]*x0 + p[9]*x1 + p[3]*x6 + p[5]*x12 + p[5]*x2 + p[5]*x3 + p[5]*x9
-    P[2] = p[9]*x12 + p[9]*x2 + p[9]*x3 + p[9]*x9 - p[10]*x25 + p[10]*x6 + p[11]*x27 + p[11]*x6 + p[6]*x0 + p[6]*x1 + p[3]*x16 + p[5]*x13 + p[5]*x14 + p[5]*x17 + p[5]*x19 + p[5]*x20 + p[5]*x22 + p[5]*x30 + x11*x5 + x5*x8
-    P[3] = p[9]*x13 + p[9]*x14 + p[9]*x17 + p[9]*x19 + p[9]*x20 + p[9]*x22 + p[9]*x30 + p[10]*x16 - p[10]*x36 + p[11]*x16 + p[11]*x37 + p[6]*x12 + p[6]*x2 + p[6]*x3 + p[6]*x9 - p[7]*x25 + p[7]*x6 + p[8]*x27 + p[8]*x6 + p[5]*x31 + p[5]*x32 + p[5]*x33 + p[5]*x34 + p[5]*x38 + p[5]*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P[4] = p[9]*x31 + p[9]*x32 + p[9]*x33 + p[9]*x34 + p[9]*x38 + p[9]*x40 + p[6]*x13 + p[6]*x14 + p[6]*x17 + p[6]*x19 + p[6]*x20 + p[6]*x22 + p[6]*x30 + p[7]*x16 - p[7]*x36 + p[8]*x16 + p[8]*x37 + p[5]*x41 + p[5]*x42 + p[5]*x43 + x15*x18 + x15*x21
-    P[5] = p[9]*x41 + p[9]*x42 + p[9]*x43 + p[6]*x31 + p[6]*x32 + p[6]*x33 + p[6]*x34 + p[6]*x38 + p[6]*x40
-    P[6] = p[6]*x41 + p[6]*x42 + p[6]*x43
+    x38 = ksr*x29
+    x39 = ksf*x28
+    x40 = csr*x39
+    x41 = ksr*x18
+    x42 = ksf*x21
+    x43 = ksr*x39
+    # outputs
+    P[0] = me*x0
+    P[1] = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
+    P[2] = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P[3] = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P[4] = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
+    P[5] = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
+    P[6] = ke*x41 + ke*x42 + ke*x43
     Q[0] = x0
     Q[1] = x12 + x2 + x3 + x9
     Q[2] = x13 + x14 + x17 + x19 + x20 + x22 + x30
@@ -119,197 +388,289 @@ def char_coeffs(p):
 @njit(cache=True)
 def char_det(s, g, tau, p):
     """Characteristic function det A(s) = P(s) + g e^{-s tau} Q(s) at complex s."""
+    # inputs
+    Lf = p[0]
+    Lr = p[1]
+    Le = p[2]
+    mc = p[3]
+    Ic = p[4]
+    me = p[5]
+    ke = p[6]
+    ksf = p[7]
+    ksr = p[8]
+    ce = p[9]
+    csf = p[10]
+    csr = p[11]
     E = g * cmath.exp(-s * tau)
-    x0 = p[4]*p[3]
-    x1 = p[4]*p[5]
-    x2 = p[4]*p[10]
-    x3 = p[4]*p[11]
-    x4 = p[2]**2
-    x5 = p[9]*p[5]
+    # intermediate terms (44)
+    x0 = Ic*mc
+    x1 = Ic*me
+    x2 = Ic*csf
+    x3 = Ic*csr
+    x4 = Le**2
+    x5 = ce*me
     x6 = x4*x5
-    x7 = p[0]**2
-    x8 = p[10]*x7
-    x9 = p[3]*x8
-    x10 = p[1]**2
-    x11 = p[11]*x10
-    x12 = p[3]*x11
-    x13 = p[4]*p[7]
-    x14 = p[4]*p[8]
-    x15 = p[6]*p[5]
+    x7 = Lf**2
+    x8 = csf*x7
+    x9 = mc*x8
+    x10 = Lr**2
+    x11 = csr*x10
+    x12 = mc*x11
+    x13 = Ic*ksf
+    x14 = Ic*ksr
+    x15 = ke*me
     x16 = x15*x4
-    x17 = p[11]*x8
-    x18 = p[7]*x7
-    x19 = p[3]*x18
-    x20 = p[10]*x11
-    x21 = p[8]*x10
-    x22 = p[3]*x21
-    x23 = 2*p[0]
-    x24 = p[2]*x5
+    x17 = csr*x8
+    x18 = ksf*x7
+    x19 = mc*x18
+    x20 = csf*x11
+    x21 = ksr*x10
+    x22 = mc*x21
+    x23 = 2*Lf
+    x24 = Le*x5
     x25 = x23*x24
-    x26 = 2*p[1]
+    x26 = 2*Lr
     x27 = x24*x26
-    x28 = p[1]*x23
-    x29 = p[10]*x28
-    x30 = p[11]*x29
-    x31 = p[8]*x8
-    x32 = p[11]*x18
-    x33 = p[10]*x21
-    x34 = p[7]*x11
-    x35 = p[2]*x15
+    x28 = Lr*x23
+    x29 = csf*x28
+    x30 = csr*x29
+    x31 = ksr*x8
+    x32 = csr*x18
+    x33 = csf*x21
+    x34 = ksf*x11
+    x35 = Le*x15
     x36 = x23*x35
     x37 = x26*x35
-    x38 = p[8]*x29
-    x39 = p[7]*x28
-    x40 = p[11]*x39
-    x41 = p[8]*x18
-    x42 = p[7]*x21
-    x43 = p[8]*x39
-    P0 = p[5]*x0
-    P1 = p[9]*x0 + p[9]*x1 + p[3]*x6 + p[5]*x12 + p[5]*x2 + p[5]*x3 + p[5]*x9
-    P2 = p[9]*x12 + p[9]*x2 + p[9]*x3 + p[9]*x9 - p[10]*x25 + p[10]*x6 + p[11]*x27 + p[11]*x6 + p[6]*x0 + p[6]*x1 + p[3]*x16 + p[5]*x13 + p[5]*x14 + p[5]*x17 + p[5]*x19 + p[5]*x20 + p[5]*x22 + p[5]*x30 + x11*x5 + x5*x8
-    P3 = p[9]*x13 + p[9]*x14 + p[9]*x17 + p[9]*x19 + p[9]*x20 + p[9]*x22 + p[9]*x30 + p[10]*x16 - p[10]*x36 + p[11]*x16 + p[11]*x37 + p[6]*x12 + p[6]*x2 + p[6]*x3 + p[6]*x9 - p[7]*x25 + p[7]*x6 + p[8]*x27 + p[8]*x6 + p[5]*x31 + p[5]*x32 + p[5]*x33 + p[5]*x34 + p[5]*x38 + p[5]*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P4 = p[9]*x31 + p[9]*x32 + p[9]*x33 + p[9]*x34 + p[9]*x38 + p[9]*x40 + p[6]*x13 + p[6]*x14 + p[6]*x17 + p[6]*x19 + p[6]*x20 + p[6]*x22 + p[6]*x30 + p[7]*x16 - p[7]*x36 + p[8]*x16 + p[8]*x37 + p[5]*x41 + p[5]*x42 + p[5]*x43 + x15*x18 + x15*x21
-    P5 = p[9]*x41 + p[9]*x42 + p[9]*x43 + p[6]*x31 + p[6]*x32 + p[6]*x33 + p[6]*x34 + p[6]*x38 + p[6]*x40
-    P6 = p[6]*x41 + p[6]*x42 + p[6]*x43
+    x38 = ksr*x29
+    x39 = ksf*x28
+    x40 = csr*x39
+    x41 = ksr*x18
+    x42 = ksf*x21
+    x43 = ksr*x39
+    # coefficients (12)
+    P0 = me*x0
+    P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
+    P5 = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
+    P6 = ke*x41 + ke*x42 + ke*x43
     Q0 = x0
     Q1 = x12 + x2 + x3 + x9
     Q2 = x13 + x14 + x17 + x19 + x20 + x22 + x30
     Q3 = x31 + x32 + x33 + x34 + x38 + x40
     Q4 = x41 + x42 + x43
-    D = E*(Q4 + s*(Q3 + s*(Q2 + s*(Q0*s + Q1)))) + P6 + s*(P5 + s*(P4 + s*(P3 + s*(P2 + s*(P0*s + P1)))))
+    # outputs
+    D = (
+            E*(Q4 + s*(Q3 + s*(Q2 + s*(Q0*s + Q1)))) + P6 + s*(P5 + s*(P4 + s*(P3 + s*(P2 + s*(P0*s
+            + P1)))))
+    )
     return D
 
 
 @njit(cache=True)
 def char_det_ds(s, g, tau, p):
     """det A(s) and its derivative d/ds at complex s (for Newton's method)."""
+    # inputs
+    Lf = p[0]
+    Lr = p[1]
+    Le = p[2]
+    mc = p[3]
+    Ic = p[4]
+    me = p[5]
+    ke = p[6]
+    ksf = p[7]
+    ksr = p[8]
+    ce = p[9]
+    csf = p[10]
+    csr = p[11]
     E = g * cmath.exp(-s * tau)
-    x0 = p[4]*p[3]
-    x1 = p[4]*p[5]
-    x2 = p[4]*p[10]
-    x3 = p[4]*p[11]
-    x4 = p[2]**2
-    x5 = p[9]*p[5]
+    # intermediate terms (44)
+    x0 = Ic*mc
+    x1 = Ic*me
+    x2 = Ic*csf
+    x3 = Ic*csr
+    x4 = Le**2
+    x5 = ce*me
     x6 = x4*x5
-    x7 = p[0]**2
-    x8 = p[10]*x7
-    x9 = p[3]*x8
-    x10 = p[1]**2
-    x11 = p[11]*x10
-    x12 = p[3]*x11
-    x13 = p[4]*p[7]
-    x14 = p[4]*p[8]
-    x15 = p[6]*p[5]
+    x7 = Lf**2
+    x8 = csf*x7
+    x9 = mc*x8
+    x10 = Lr**2
+    x11 = csr*x10
+    x12 = mc*x11
+    x13 = Ic*ksf
+    x14 = Ic*ksr
+    x15 = ke*me
     x16 = x15*x4
-    x17 = p[11]*x8
-    x18 = p[7]*x7
-    x19 = p[3]*x18
-    x20 = p[10]*x11
-    x21 = p[8]*x10
-    x22 = p[3]*x21
-    x23 = 2*p[0]
-    x24 = p[2]*x5
+    x17 = csr*x8
+    x18 = ksf*x7
+    x19 = mc*x18
+    x20 = csf*x11
+    x21 = ksr*x10
+    x22 = mc*x21
+    x23 = 2*Lf
+    x24 = Le*x5
     x25 = x23*x24
-    x26 = 2*p[1]
+    x26 = 2*Lr
     x27 = x24*x26
-    x28 = p[1]*x23
-    x29 = p[10]*x28
-    x30 = p[11]*x29
-    x31 = p[8]*x8
-    x32 = p[11]*x18
-    x33 = p[10]*x21
-    x34 = p[7]*x11
-    x35 = p[2]*x15
+    x28 = Lr*x23
+    x29 = csf*x28
+    x30 = csr*x29
+    x31 = ksr*x8
+    x32 = csr*x18
+    x33 = csf*x21
+    x34 = ksf*x11
+    x35 = Le*x15
     x36 = x23*x35
     x37 = x26*x35
-    x38 = p[8]*x29
-    x39 = p[7]*x28
-    x40 = p[11]*x39
-    x41 = p[8]*x18
-    x42 = p[7]*x21
-    x43 = p[8]*x39
-    P0 = p[5]*x0
-    P1 = p[9]*x0 + p[9]*x1 + p[3]*x6 + p[5]*x12 + p[5]*x2 + p[5]*x3 + p[5]*x9
-    P2 = p[9]*x12 + p[9]*x2 + p[9]*x3 + p[9]*x9 - p[10]*x25 + p[10]*x6 + p[11]*x27 + p[11]*x6 + p[6]*x0 + p[6]*x1 + p[3]*x16 + p[5]*x13 + p[5]*x14 + p[5]*x17 + p[5]*x19 + p[5]*x20 + p[5]*x22 + p[5]*x30 + x11*x5 + x5*x8
-    P3 = p[9]*x13 + p[9]*x14 + p[9]*x17 + p[9]*x19 + p[9]*x20 + p[9]*x22 + p[9]*x30 + p[10]*x16 - p[10]*x36 + p[11]*x16 + p[11]*x37 + p[6]*x12 + p[6]*x2 + p[6]*x3 + p[6]*x9 - p[7]*x25 + p[7]*x6 + p[8]*x27 + p[8]*x6 + p[5]*x31 + p[5]*x32 + p[5]*x33 + p[5]*x34 + p[5]*x38 + p[5]*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P4 = p[9]*x31 + p[9]*x32 + p[9]*x33 + p[9]*x34 + p[9]*x38 + p[9]*x40 + p[6]*x13 + p[6]*x14 + p[6]*x17 + p[6]*x19 + p[6]*x20 + p[6]*x22 + p[6]*x30 + p[7]*x16 - p[7]*x36 + p[8]*x16 + p[8]*x37 + p[5]*x41 + p[5]*x42 + p[5]*x43 + x15*x18 + x15*x21
-    P5 = p[9]*x41 + p[9]*x42 + p[9]*x43 + p[6]*x31 + p[6]*x32 + p[6]*x33 + p[6]*x34 + p[6]*x38 + p[6]*x40
-    P6 = p[6]*x41 + p[6]*x42 + p[6]*x43
+    x38 = ksr*x29
+    x39 = ksf*x28
+    x40 = csr*x39
+    x41 = ksr*x18
+    x42 = ksf*x21
+    x43 = ksr*x39
+    # coefficients (12)
+    P0 = me*x0
+    P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
+    P5 = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
+    P6 = ke*x41 + ke*x42 + ke*x43
     Q0 = x0
     Q1 = x12 + x2 + x3 + x9
     Q2 = x13 + x14 + x17 + x19 + x20 + x22 + x30
     Q3 = x31 + x32 + x33 + x34 + x38 + x40
     Q4 = x41 + x42 + x43
+    # intermediate terms (3)
     x44 = Q0*s
     x45 = Q4 + s*(Q3 + s*(Q2 + s*(Q1 + x44)))
     x46 = P0*s
+    # outputs
     D = E*x45 + P6 + s*(P5 + s*(P4 + s*(P3 + s*(P2 + s*(P1 + x46)))))
-    dD = E*(Q3 + s*(2*Q2 + s*(3*Q1 + 4*x44)) - tau*x45) + P5 + s*(2*P4 + s*(3*P3 + s*(4*P2 + s*(5*P1 + 6*x46))))
+    dD = (
+            E*(Q3 + s*(2*Q2 + s*(3*Q1 + 4*x44)) - tau*x45) + P5 + s*(2*P4 + s*(3*P3 + s*(4*P2
+            + s*(5*P1 + 6*x46))))
+    )
     return D, dD
 
 
 @njit(cache=True)
 def re_im(w, p):
     """Real polynomials PR, PI, QR, QI of P(i w) = PR + i PI and Q(i w) = QR + i QI, w in rad/s."""
-    x0 = p[4]*p[3]
-    x1 = p[4]*p[5]
-    x2 = p[4]*p[10]
-    x3 = p[4]*p[11]
-    x4 = p[2]**2
-    x5 = p[9]*p[5]
+    # inputs
+    Lf = p[0]
+    Lr = p[1]
+    Le = p[2]
+    mc = p[3]
+    Ic = p[4]
+    me = p[5]
+    ke = p[6]
+    ksf = p[7]
+    ksr = p[8]
+    ce = p[9]
+    csf = p[10]
+    csr = p[11]
+    # intermediate terms (44)
+    x0 = Ic*mc
+    x1 = Ic*me
+    x2 = Ic*csf
+    x3 = Ic*csr
+    x4 = Le**2
+    x5 = ce*me
     x6 = x4*x5
-    x7 = p[0]**2
-    x8 = p[10]*x7
-    x9 = p[3]*x8
-    x10 = p[1]**2
-    x11 = p[11]*x10
-    x12 = p[3]*x11
-    x13 = p[4]*p[7]
-    x14 = p[4]*p[8]
-    x15 = p[6]*p[5]
+    x7 = Lf**2
+    x8 = csf*x7
+    x9 = mc*x8
+    x10 = Lr**2
+    x11 = csr*x10
+    x12 = mc*x11
+    x13 = Ic*ksf
+    x14 = Ic*ksr
+    x15 = ke*me
     x16 = x15*x4
-    x17 = p[11]*x8
-    x18 = p[7]*x7
-    x19 = p[3]*x18
-    x20 = p[10]*x11
-    x21 = p[8]*x10
-    x22 = p[3]*x21
-    x23 = 2*p[0]
-    x24 = p[2]*x5
+    x17 = csr*x8
+    x18 = ksf*x7
+    x19 = mc*x18
+    x20 = csf*x11
+    x21 = ksr*x10
+    x22 = mc*x21
+    x23 = 2*Lf
+    x24 = Le*x5
     x25 = x23*x24
-    x26 = 2*p[1]
+    x26 = 2*Lr
     x27 = x24*x26
-    x28 = p[1]*x23
-    x29 = p[10]*x28
-    x30 = p[11]*x29
-    x31 = p[8]*x8
-    x32 = p[11]*x18
-    x33 = p[10]*x21
-    x34 = p[7]*x11
-    x35 = p[2]*x15
+    x28 = Lr*x23
+    x29 = csf*x28
+    x30 = csr*x29
+    x31 = ksr*x8
+    x32 = csr*x18
+    x33 = csf*x21
+    x34 = ksf*x11
+    x35 = Le*x15
     x36 = x23*x35
     x37 = x26*x35
-    x38 = p[8]*x29
-    x39 = p[7]*x28
-    x40 = p[11]*x39
-    x41 = p[8]*x18
-    x42 = p[7]*x21
-    x43 = p[8]*x39
-    P0 = p[5]*x0
-    P1 = p[9]*x0 + p[9]*x1 + p[3]*x6 + p[5]*x12 + p[5]*x2 + p[5]*x3 + p[5]*x9
-    P2 = p[9]*x12 + p[9]*x2 + p[9]*x3 + p[9]*x9 - p[10]*x25 + p[10]*x6 + p[11]*x27 + p[11]*x6 + p[6]*x0 + p[6]*x1 + p[3]*x16 + p[5]*x13 + p[5]*x14 + p[5]*x17 + p[5]*x19 + p[5]*x20 + p[5]*x22 + p[5]*x30 + x11*x5 + x5*x8
-    P3 = p[9]*x13 + p[9]*x14 + p[9]*x17 + p[9]*x19 + p[9]*x20 + p[9]*x22 + p[9]*x30 + p[10]*x16 - p[10]*x36 + p[11]*x16 + p[11]*x37 + p[6]*x12 + p[6]*x2 + p[6]*x3 + p[6]*x9 - p[7]*x25 + p[7]*x6 + p[8]*x27 + p[8]*x6 + p[5]*x31 + p[5]*x32 + p[5]*x33 + p[5]*x34 + p[5]*x38 + p[5]*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P4 = p[9]*x31 + p[9]*x32 + p[9]*x33 + p[9]*x34 + p[9]*x38 + p[9]*x40 + p[6]*x13 + p[6]*x14 + p[6]*x17 + p[6]*x19 + p[6]*x20 + p[6]*x22 + p[6]*x30 + p[7]*x16 - p[7]*x36 + p[8]*x16 + p[8]*x37 + p[5]*x41 + p[5]*x42 + p[5]*x43 + x15*x18 + x15*x21
-    P5 = p[9]*x41 + p[9]*x42 + p[9]*x43 + p[6]*x31 + p[6]*x32 + p[6]*x33 + p[6]*x34 + p[6]*x38 + p[6]*x40
-    P6 = p[6]*x41 + p[6]*x42 + p[6]*x43
+    x38 = ksr*x29
+    x39 = ksf*x28
+    x40 = csr*x39
+    x41 = ksr*x18
+    x42 = ksf*x21
+    x43 = ksr*x39
+    # coefficients (12)
+    P0 = me*x0
+    P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
+    P5 = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
+    P6 = ke*x41 + ke*x42 + ke*x43
     Q0 = x0
     Q1 = x12 + x2 + x3 + x9
     Q2 = x13 + x14 + x17 + x19 + x20 + x22 + x30
     Q3 = x31 + x32 + x33 + x34 + x38 + x40
     Q4 = x41 + x42 + x43
+    # intermediate terms (3)
     x44 = w**2
     x45 = w**4
     x46 = w**3
+    # outputs
     PR = -P0*w**6 + P2*x45 - P4*x44 + P6
     PI = P1*w**5 - P3*x46 + P5*w
     QR = Q0*x45 - Q2*x44 + Q4
@@ -320,62 +681,90 @@ def re_im(w, p):
 @njit(cache=True)
 def cos_sin(g, w, p):
     """F1, F2 of the paper's eq. (5): on a crossing, cos(w tau) = F1 and sin(w tau) = F2."""
-    x0 = p[4]*p[3]
-    x1 = p[4]*p[5]
-    x2 = p[4]*p[10]
-    x3 = p[4]*p[11]
-    x4 = p[2]**2
-    x5 = p[9]*p[5]
+    # inputs
+    Lf = p[0]
+    Lr = p[1]
+    Le = p[2]
+    mc = p[3]
+    Ic = p[4]
+    me = p[5]
+    ke = p[6]
+    ksf = p[7]
+    ksr = p[8]
+    ce = p[9]
+    csf = p[10]
+    csr = p[11]
+    # intermediate terms (44)
+    x0 = Ic*mc
+    x1 = Ic*me
+    x2 = Ic*csf
+    x3 = Ic*csr
+    x4 = Le**2
+    x5 = ce*me
     x6 = x4*x5
-    x7 = p[0]**2
-    x8 = p[10]*x7
-    x9 = p[3]*x8
-    x10 = p[1]**2
-    x11 = p[11]*x10
-    x12 = p[3]*x11
-    x13 = p[4]*p[7]
-    x14 = p[4]*p[8]
-    x15 = p[6]*p[5]
+    x7 = Lf**2
+    x8 = csf*x7
+    x9 = mc*x8
+    x10 = Lr**2
+    x11 = csr*x10
+    x12 = mc*x11
+    x13 = Ic*ksf
+    x14 = Ic*ksr
+    x15 = ke*me
     x16 = x15*x4
-    x17 = p[11]*x8
-    x18 = p[7]*x7
-    x19 = p[3]*x18
-    x20 = p[10]*x11
-    x21 = p[8]*x10
-    x22 = p[3]*x21
-    x23 = 2*p[0]
-    x24 = p[2]*x5
+    x17 = csr*x8
+    x18 = ksf*x7
+    x19 = mc*x18
+    x20 = csf*x11
+    x21 = ksr*x10
+    x22 = mc*x21
+    x23 = 2*Lf
+    x24 = Le*x5
     x25 = x23*x24
-    x26 = 2*p[1]
+    x26 = 2*Lr
     x27 = x24*x26
-    x28 = p[1]*x23
-    x29 = p[10]*x28
-    x30 = p[11]*x29
-    x31 = p[8]*x8
-    x32 = p[11]*x18
-    x33 = p[10]*x21
-    x34 = p[7]*x11
-    x35 = p[2]*x15
+    x28 = Lr*x23
+    x29 = csf*x28
+    x30 = csr*x29
+    x31 = ksr*x8
+    x32 = csr*x18
+    x33 = csf*x21
+    x34 = ksf*x11
+    x35 = Le*x15
     x36 = x23*x35
     x37 = x26*x35
-    x38 = p[8]*x29
-    x39 = p[7]*x28
-    x40 = p[11]*x39
-    x41 = p[8]*x18
-    x42 = p[7]*x21
-    x43 = p[8]*x39
-    P0 = p[5]*x0
-    P1 = p[9]*x0 + p[9]*x1 + p[3]*x6 + p[5]*x12 + p[5]*x2 + p[5]*x3 + p[5]*x9
-    P2 = p[9]*x12 + p[9]*x2 + p[9]*x3 + p[9]*x9 - p[10]*x25 + p[10]*x6 + p[11]*x27 + p[11]*x6 + p[6]*x0 + p[6]*x1 + p[3]*x16 + p[5]*x13 + p[5]*x14 + p[5]*x17 + p[5]*x19 + p[5]*x20 + p[5]*x22 + p[5]*x30 + x11*x5 + x5*x8
-    P3 = p[9]*x13 + p[9]*x14 + p[9]*x17 + p[9]*x19 + p[9]*x20 + p[9]*x22 + p[9]*x30 + p[10]*x16 - p[10]*x36 + p[11]*x16 + p[11]*x37 + p[6]*x12 + p[6]*x2 + p[6]*x3 + p[6]*x9 - p[7]*x25 + p[7]*x6 + p[8]*x27 + p[8]*x6 + p[5]*x31 + p[5]*x32 + p[5]*x33 + p[5]*x34 + p[5]*x38 + p[5]*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P4 = p[9]*x31 + p[9]*x32 + p[9]*x33 + p[9]*x34 + p[9]*x38 + p[9]*x40 + p[6]*x13 + p[6]*x14 + p[6]*x17 + p[6]*x19 + p[6]*x20 + p[6]*x22 + p[6]*x30 + p[7]*x16 - p[7]*x36 + p[8]*x16 + p[8]*x37 + p[5]*x41 + p[5]*x42 + p[5]*x43 + x15*x18 + x15*x21
-    P5 = p[9]*x41 + p[9]*x42 + p[9]*x43 + p[6]*x31 + p[6]*x32 + p[6]*x33 + p[6]*x34 + p[6]*x38 + p[6]*x40
-    P6 = p[6]*x41 + p[6]*x42 + p[6]*x43
+    x38 = ksr*x29
+    x39 = ksf*x28
+    x40 = csr*x39
+    x41 = ksr*x18
+    x42 = ksf*x21
+    x43 = ksr*x39
+    # coefficients (12)
+    P0 = me*x0
+    P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
+    P5 = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
+    P6 = ke*x41 + ke*x42 + ke*x43
     Q0 = x0
     Q1 = x12 + x2 + x3 + x9
     Q2 = x13 + x14 + x17 + x19 + x20 + x22 + x30
     Q3 = x31 + x32 + x33 + x34 + x38 + x40
     Q4 = x41 + x42 + x43
+    # intermediate terms (8)
     x44 = w**3
     x45 = -Q1*x44 + Q3*w
     x46 = P1*w**5 - P3*x44 + P5*w
@@ -384,6 +773,7 @@ def cos_sin(g, w, p):
     x49 = Q0*x47 - Q2*x48 + Q4
     x50 = -P0*w**6 + P2*x47 - P4*x48 + P6
     x51 = 1/(g*(x45**2 + x49**2))
+    # outputs
     F1 = x51*(-x45*x46 - x49*x50)
     F2 = x51*(-x45*x50 + x46*x49)
     return F1, F2
@@ -392,67 +782,96 @@ def cos_sin(g, w, p):
 @njit(cache=True)
 def crossing_coeffs(g, p):
     """Coefficients in z = w^2 of |P(i w)|^2 - g^2 |Q(i w)|^2, highest degree first."""
+    # inputs
+    Lf = p[0]
+    Lr = p[1]
+    Le = p[2]
+    mc = p[3]
+    Ic = p[4]
+    me = p[5]
+    ke = p[6]
+    ksf = p[7]
+    ksr = p[8]
+    ce = p[9]
+    csf = p[10]
+    csr = p[11]
     c = np.zeros(7)
-    x0 = p[4]*p[3]
-    x1 = p[4]*p[5]
-    x2 = p[4]*p[10]
-    x3 = p[4]*p[11]
-    x4 = p[2]**2
-    x5 = p[9]*p[5]
+    # intermediate terms (44)
+    x0 = Ic*mc
+    x1 = Ic*me
+    x2 = Ic*csf
+    x3 = Ic*csr
+    x4 = Le**2
+    x5 = ce*me
     x6 = x4*x5
-    x7 = p[0]**2
-    x8 = p[10]*x7
-    x9 = p[3]*x8
-    x10 = p[1]**2
-    x11 = p[11]*x10
-    x12 = p[3]*x11
-    x13 = p[4]*p[7]
-    x14 = p[4]*p[8]
-    x15 = p[6]*p[5]
+    x7 = Lf**2
+    x8 = csf*x7
+    x9 = mc*x8
+    x10 = Lr**2
+    x11 = csr*x10
+    x12 = mc*x11
+    x13 = Ic*ksf
+    x14 = Ic*ksr
+    x15 = ke*me
     x16 = x15*x4
-    x17 = p[11]*x8
-    x18 = p[7]*x7
-    x19 = p[3]*x18
-    x20 = p[10]*x11
-    x21 = p[8]*x10
-    x22 = p[3]*x21
-    x23 = 2*p[0]
-    x24 = p[2]*x5
+    x17 = csr*x8
+    x18 = ksf*x7
+    x19 = mc*x18
+    x20 = csf*x11
+    x21 = ksr*x10
+    x22 = mc*x21
+    x23 = 2*Lf
+    x24 = Le*x5
     x25 = x23*x24
-    x26 = 2*p[1]
+    x26 = 2*Lr
     x27 = x24*x26
-    x28 = p[1]*x23
-    x29 = p[10]*x28
-    x30 = p[11]*x29
-    x31 = p[8]*x8
-    x32 = p[11]*x18
-    x33 = p[10]*x21
-    x34 = p[7]*x11
-    x35 = p[2]*x15
+    x28 = Lr*x23
+    x29 = csf*x28
+    x30 = csr*x29
+    x31 = ksr*x8
+    x32 = csr*x18
+    x33 = csf*x21
+    x34 = ksf*x11
+    x35 = Le*x15
     x36 = x23*x35
     x37 = x26*x35
-    x38 = p[8]*x29
-    x39 = p[7]*x28
-    x40 = p[11]*x39
-    x41 = p[8]*x18
-    x42 = p[7]*x21
-    x43 = p[8]*x39
-    P0 = p[5]*x0
-    P1 = p[9]*x0 + p[9]*x1 + p[3]*x6 + p[5]*x12 + p[5]*x2 + p[5]*x3 + p[5]*x9
-    P2 = p[9]*x12 + p[9]*x2 + p[9]*x3 + p[9]*x9 - p[10]*x25 + p[10]*x6 + p[11]*x27 + p[11]*x6 + p[6]*x0 + p[6]*x1 + p[3]*x16 + p[5]*x13 + p[5]*x14 + p[5]*x17 + p[5]*x19 + p[5]*x20 + p[5]*x22 + p[5]*x30 + x11*x5 + x5*x8
-    P3 = p[9]*x13 + p[9]*x14 + p[9]*x17 + p[9]*x19 + p[9]*x20 + p[9]*x22 + p[9]*x30 + p[10]*x16 - p[10]*x36 + p[11]*x16 + p[11]*x37 + p[6]*x12 + p[6]*x2 + p[6]*x3 + p[6]*x9 - p[7]*x25 + p[7]*x6 + p[8]*x27 + p[8]*x6 + p[5]*x31 + p[5]*x32 + p[5]*x33 + p[5]*x34 + p[5]*x38 + p[5]*x40 + x11*x15 + x15*x8 + x18*x5 + x21*x5
-    P4 = p[9]*x31 + p[9]*x32 + p[9]*x33 + p[9]*x34 + p[9]*x38 + p[9]*x40 + p[6]*x13 + p[6]*x14 + p[6]*x17 + p[6]*x19 + p[6]*x20 + p[6]*x22 + p[6]*x30 + p[7]*x16 - p[7]*x36 + p[8]*x16 + p[8]*x37 + p[5]*x41 + p[5]*x42 + p[5]*x43 + x15*x18 + x15*x21
-    P5 = p[9]*x41 + p[9]*x42 + p[9]*x43 + p[6]*x31 + p[6]*x32 + p[6]*x33 + p[6]*x34 + p[6]*x38 + p[6]*x40
-    P6 = p[6]*x41 + p[6]*x42 + p[6]*x43
+    x38 = ksr*x29
+    x39 = ksf*x28
+    x40 = csr*x39
+    x41 = ksr*x18
+    x42 = ksf*x21
+    x43 = ksr*x39
+    # coefficients (12)
+    P0 = me*x0
+    P1 = ce*x0 + ce*x1 + mc*x6 + me*x12 + me*x2 + me*x3 + me*x9
+    P2 = (
+            ce*x12 + ce*x2 + ce*x3 + ce*x9 - csf*x25 + csf*x6 + csr*x27 + csr*x6 + ke*x0 + ke*x1
+            + mc*x16 + me*x13 + me*x14 + me*x17 + me*x19 + me*x20 + me*x22 + me*x30 + x11*x5 + x5*x8
+    )
+    P3 = (
+            ce*x13 + ce*x14 + ce*x17 + ce*x19 + ce*x20 + ce*x22 + ce*x30 + csf*x16 - csf*x36
+            + csr*x16 + csr*x37 + ke*x12 + ke*x2 + ke*x3 + ke*x9 - ksf*x25 + ksf*x6 + ksr*x27
+            + ksr*x6 + me*x31 + me*x32 + me*x33 + me*x34 + me*x38 + me*x40 + x11*x15 + x15*x8
+            + x18*x5 + x21*x5
+    )
+    P4 = (
+            ce*x31 + ce*x32 + ce*x33 + ce*x34 + ce*x38 + ce*x40 + ke*x13 + ke*x14 + ke*x17 + ke*x19
+            + ke*x20 + ke*x22 + ke*x30 + ksf*x16 - ksf*x36 + ksr*x16 + ksr*x37 + me*x41 + me*x42
+            + me*x43 + x15*x18 + x15*x21
+    )
+    P5 = ce*x41 + ce*x42 + ce*x43 + ke*x31 + ke*x32 + ke*x33 + ke*x34 + ke*x38 + ke*x40
+    P6 = ke*x41 + ke*x42 + ke*x43
     Q0 = x0
     Q1 = x12 + x2 + x3 + x9
     Q2 = x13 + x14 + x17 + x19 + x20 + x22 + x30
     Q3 = x31 + x32 + x33 + x34 + x38 + x40
     Q4 = x41 + x42 + x43
+    # intermediate terms (4)
     x44 = 2*P0
     x45 = g**2
     x46 = 2*P2
     x47 = 2*x45
+    # outputs
     c[0] = P0**2
     c[1] = P1**2 - P2*x44
     c[2] = -2*P1*P3 + P2**2 + P4*x44 - Q0**2*x45
@@ -463,95 +882,123 @@ def crossing_coeffs(g, p):
     return c
 
 
-@njit(cache=True)
 def matrices(p):
     """M, C, K, Kd and b of M q'' + C q' + K q + g Kd q(t - tau) = b u."""
+    # inputs
+    Lf = float(p[0])
+    Lr = float(p[1])
+    Le = float(p[2])
+    mc = float(p[3])
+    Ic = float(p[4])
+    me = float(p[5])
+    ke = float(p[6])
+    ksf = float(p[7])
+    ksr = float(p[8])
+    ce = float(p[9])
+    csf = float(p[10])
+    csr = float(p[11])
     M = np.zeros((3, 3))
     C = np.zeros((3, 3))
     K = np.zeros((3, 3))
     Kd = np.zeros((3, 3))
     b = np.zeros(3)
-    x0 = -p[9]
-    x1 = p[2]*p[9]
-    x2 = -p[0]*p[10] + p[1]*p[11] - x1
-    x3 = p[2]**2
-    x4 = p[0]**2
-    x5 = p[1]**2
-    x6 = -p[6]
-    x7 = p[2]*p[6]
-    x8 = -p[0]*p[7] + p[1]*p[8] - x7
-    M[0, 0] = p[5]
-    M[1, 1] = p[3]
-    M[2, 2] = p[4]
-    C[0, 0] = p[9]
+    # intermediate terms (9)
+    x0 = -ce
+    x1 = Le*ce
+    x2 = -Lf*csf + Lr*csr - x1
+    x3 = Le**2
+    x4 = Lf**2
+    x5 = Lr**2
+    x6 = -ke
+    x7 = Le*ke
+    x8 = -Lf*ksf + Lr*ksr - x7
+    # outputs
+    M[0, 0] = me
+    M[1, 1] = mc
+    M[2, 2] = Ic
+    C[0, 0] = ce
     C[0, 1] = x0
     C[0, 2] = x1
     C[1, 0] = x0
-    C[1, 1] = p[9] + p[10] + p[11]
+    C[1, 1] = ce + csf + csr
     C[1, 2] = x2
     C[2, 0] = x1
     C[2, 1] = x2
-    C[2, 2] = p[9]*x3 + p[10]*x4 + p[11]*x5
-    K[0, 0] = p[6]
+    C[2, 2] = ce*x3 + csf*x4 + csr*x5
+    K[0, 0] = ke
     K[0, 1] = x6
     K[0, 2] = x7
     K[1, 0] = x6
-    K[1, 1] = p[6] + p[7] + p[8]
+    K[1, 1] = ke + ksf + ksr
     K[1, 2] = x8
     K[2, 0] = x7
     K[2, 1] = x8
-    K[2, 2] = p[6]*x3 + p[7]*x4 + p[8]*x5
+    K[2, 2] = ke*x3 + ksf*x4 + ksr*x5
     Kd[0, 0] = 1.0
     Kd[1, 0] = -1.0
-    Kd[2, 0] = p[2]
+    Kd[2, 0] = Le
     b[0] = 1.0
     b[1] = 0.0
     b[2] = 0.0
     return M, C, K, Kd, b
 
 
-@njit(cache=True)
 def first_order(g, p):
     """A0, A1, B of y' = A0 y + A1 y(t - tau) + B u, y = [q, q'] (A1 includes g)."""
+    # inputs
+    Lf = float(p[0])
+    Lr = float(p[1])
+    Le = float(p[2])
+    mc = float(p[3])
+    Ic = float(p[4])
+    me = float(p[5])
+    ke = float(p[6])
+    ksf = float(p[7])
+    ksr = float(p[8])
+    ce = float(p[9])
+    csf = float(p[10])
+    csr = float(p[11])
     A0 = np.zeros((6, 6))
     A1 = np.zeros((6, 6))
     B = np.zeros(6)
-    x0 = 1/p[5]
-    x1 = p[6]*x0
-    x2 = p[9]*x0
-    x3 = 1/p[3]
-    x4 = p[2]*p[6]
-    x5 = p[0]*p[7] - p[1]*p[8] + x4
-    x6 = p[2]*p[9]
-    x7 = p[0]*p[10] - p[1]*p[11] + x6
-    x8 = 1/p[4]
-    x9 = p[2]**2
-    x10 = p[0]**2
-    x11 = p[1]**2
+    # intermediate terms (12)
+    x0 = 1/me
+    x1 = ke*x0
+    x2 = ce*x0
+    x3 = 1/mc
+    x4 = Le*ke
+    x5 = Lf*ksf - Lr*ksr + x4
+    x6 = Le*ce
+    x7 = Lf*csf - Lr*csr + x6
+    x8 = 1/Ic
+    x9 = Le**2
+    x10 = Lf**2
+    x11 = Lr**2
+    # outputs
     A0[0, 3] = 1.0
     A0[1, 4] = 1.0
     A0[2, 5] = 1.0
     A0[3, 0] = -x1
     A0[3, 1] = x1
-    A0[3, 2] = -p[2]*x1
+    A0[3, 2] = -Le*x1
     A0[3, 3] = -x2
     A0[3, 4] = x2
-    A0[3, 5] = -p[2]*x2
-    A0[4, 0] = p[6]*x3
-    A0[4, 1] = x3*(-p[6] - p[7] - p[8])
+    A0[3, 5] = -Le*x2
+    A0[4, 0] = ke*x3
+    A0[4, 1] = x3*(-ke - ksf - ksr)
     A0[4, 2] = x3*x5
-    A0[4, 3] = p[9]*x3
-    A0[4, 4] = x3*(-p[9] - p[10] - p[11])
+    A0[4, 3] = ce*x3
+    A0[4, 4] = x3*(-ce - csf - csr)
     A0[4, 5] = x3*x7
     A0[5, 0] = -x4*x8
     A0[5, 1] = x5*x8
-    A0[5, 2] = x8*(-p[6]*x9 - p[7]*x10 - p[8]*x11)
+    A0[5, 2] = x8*(-ke*x9 - ksf*x10 - ksr*x11)
     A0[5, 3] = -x6*x8
     A0[5, 4] = x7*x8
-    A0[5, 5] = x8*(-p[9]*x9 - p[10]*x10 - p[11]*x11)
+    A0[5, 5] = x8*(-ce*x9 - csf*x10 - csr*x11)
     A1[3, 0] = -g*x0
     A1[4, 0] = g*x3
-    A1[5, 0] = -p[2]*g*x8
+    A1[5, 0] = -Le*g*x8
     B[0] = 0.0
     B[1] = 0.0
     B[2] = 0.0
@@ -564,30 +1011,67 @@ def first_order(g, p):
 @njit(cache=True)
 def rhs(y, yd, u, g, p, out):
     """Write y' = A0 y + A1 y(t - tau) + B u into out; yd is the delayed state y(t - tau)."""
-    x0 = 1/p[5]
+    # inputs
+    Lf = p[0]
+    Lr = p[1]
+    Le = p[2]
+    mc = p[3]
+    Ic = p[4]
+    me = p[5]
+    ke = p[6]
+    ksf = p[7]
+    ksr = p[8]
+    ce = p[9]
+    csf = p[10]
+    csr = p[11]
+    # intermediate terms (11)
+    x0 = 1/me
     x1 = yd[0]*g
-    x2 = p[2]*p[6]
-    x3 = p[2]*p[9]
-    x4 = 1/p[3]
-    x5 = p[0]*p[7] - p[1]*p[8] + x2
-    x6 = p[0]*p[10] - p[1]*p[11] + x3
-    x7 = 1/p[4]
-    x8 = p[2]**2
-    x9 = p[0]**2
-    x10 = p[1]**2
+    x2 = Le*ke
+    x3 = Le*ce
+    x4 = 1/mc
+    x5 = Lf*ksf - Lr*ksr + x2
+    x6 = Lf*csf - Lr*csr + x3
+    x7 = 1/Ic
+    x8 = Le**2
+    x9 = Lf**2
+    x10 = Lr**2
+    # outputs
     out[0] = y[3]
     out[1] = y[4]
     out[2] = y[5]
-    out[3] = -y[0]*p[6]*x0 + y[1]*p[6]*x0 - y[2]*x0*x2 - y[3]*p[9]*x0 + y[4]*p[9]*x0 - y[5]*x0*x3 + u*x0 - x0*x1
-    out[4] = y[0]*p[6]*x4 + y[1]*x4*(-p[6] - p[7] - p[8]) + y[2]*x4*x5 + y[3]*p[9]*x4 + y[4]*x4*(-p[9] - p[10] - p[11]) + y[5]*x4*x6 + x1*x4
-    out[5] = -p[2]*x1*x7 - y[0]*x2*x7 + y[1]*x5*x7 + y[2]*x7*(-p[6]*x8 - p[7]*x9 - p[8]*x10) - y[3]*x3*x7 + y[4]*x6*x7 + y[5]*x7*(-p[9]*x8 - p[10]*x9 - p[11]*x10)
+    out[3] = (
+            -y[0]*ke*x0 + y[1]*ke*x0 - y[2]*x0*x2 - y[3]*ce*x0 + y[4]*ce*x0 - y[5]*x0*x3 + u*x0
+            - x0*x1
+    )
+    out[4] = (
+            y[0]*ke*x4 + y[1]*x4*(-ke - ksf - ksr) + y[2]*x4*x5 + y[3]*ce*x4 + y[4]*x4*(-ce - csf
+            - csr) + y[5]*x4*x6 + x1*x4
+    )
+    out[5] = (
+            -Le*x1*x7 - y[0]*x2*x7 + y[1]*x5*x7 + y[2]*x7*(-ke*x8 - ksf*x9 - ksr*x10) - y[3]*x3*x7
+            + y[4]*x6*x7 + y[5]*x7*(-ce*x8 - csf*x9 - csr*x10)
+    )
     return out
 
 
-@njit(cache=True)
 def output_matrix(p):
     """Output k is d^ORDER[k]/dt^ORDER[k] of (row k of this matrix) . q."""
+    # inputs
+    Lf = float(p[0])
+    Lr = float(p[1])
+    Le = float(p[2])
+    mc = float(p[3])
+    Ic = float(p[4])
+    me = float(p[5])
+    ke = float(p[6])
+    ksf = float(p[7])
+    ksr = float(p[8])
+    ce = float(p[9])
+    csf = float(p[10])
+    csr = float(p[11])
     O = np.zeros((5, 3))
+    # outputs
     O[0, 1] = 1.0
     O[1, 2] = 1.0
     O[2, 0] = 1.0
@@ -596,59 +1080,73 @@ def output_matrix(p):
     return O
 
 
-@njit(cache=True)
 def transfer_coeffs(p):
     """Numerator coefficients (highest first) of each output's transfer (NP + E NQ) / (P + E Q)."""
+    # inputs
+    Lf = float(p[0])
+    Lr = float(p[1])
+    Le = float(p[2])
+    mc = float(p[3])
+    Ic = float(p[4])
+    me = float(p[5])
+    ke = float(p[6])
+    ksf = float(p[7])
+    ksr = float(p[8])
+    ce = float(p[9])
+    csf = float(p[10])
+    csr = float(p[11])
     NP = np.zeros((5, 6))
     NQ = np.zeros((5, 6))
-    x0 = p[4]*p[9]
-    x1 = p[2]*p[11]
-    x2 = p[9]*x1
-    x3 = p[1]*x2
-    x4 = p[0]*p[10]
-    x5 = p[2]*p[9]*x4
-    x6 = p[0]**2
-    x7 = p[10]*x6
-    x8 = p[1]**2
-    x9 = p[11]*x8
-    x10 = p[4]*p[6] + p[9]*x7 + p[9]*x9
+    # intermediate terms (48)
+    x0 = Ic*ce
+    x1 = Le*csr
+    x2 = ce*x1
+    x3 = Lr*x2
+    x4 = Lf*csf
+    x5 = Le*ce*x4
+    x6 = Lf**2
+    x7 = csf*x6
+    x8 = Lr**2
+    x9 = csr*x8
+    x10 = Ic*ke + ce*x7 + ce*x9
     x11 = x10 + x3 - x5
-    x12 = p[2]*p[8]
-    x13 = p[9]*x12
-    x14 = p[1]*x13
-    x15 = p[6]*x1
-    x16 = p[1]*x15
-    x17 = p[0]*p[7]
-    x18 = p[2]*p[9]*x17
-    x19 = p[2]*p[6]*x4
-    x20 = p[7]*x6
-    x21 = p[8]*x8
-    x22 = p[9]*x20 + p[9]*x21 + p[6]*x7 + p[6]*x9
+    x12 = Le*ksr
+    x13 = ce*x12
+    x14 = Lr*x13
+    x15 = ke*x1
+    x16 = Lr*x15
+    x17 = Lf*ksf
+    x18 = Le*ce*x17
+    x19 = Le*ke*x4
+    x20 = ksf*x6
+    x21 = ksr*x8
+    x22 = ce*x20 + ce*x21 + ke*x7 + ke*x9
     x23 = x14 + x16 - x18 - x19 + x22
-    x24 = p[6]*x12
-    x25 = p[1]*x24
-    x26 = p[2]*p[6]*x17
-    x27 = p[6]*x20 + p[6]*x21
+    x24 = ke*x12
+    x25 = Lr*x24
+    x26 = Le*ke*x17
+    x27 = ke*x20 + ke*x21
     x28 = x25 - x26 + x27
-    x29 = p[2]*p[3]
-    x30 = -p[9]*x29
-    x31 = p[2]*p[10]
-    x32 = p[1]*p[11]
-    x33 = p[0]*p[9]*p[10] - p[9]*x31 - p[9]*x32 - p[6]*x29 - x2
-    x34 = p[2]*p[7]
-    x35 = p[1]*p[8]
-    x36 = p[0]*p[9]*p[7] + p[0]*p[10]*p[6] - p[9]*x34 - p[9]*x35 - p[6]*x31 - p[6]*x32 - x13 - x15
-    x37 = p[0]*p[6]*p[7] - p[6]*x34 - p[6]*x35 - x24
-    x38 = p[2]**2
-    x39 = p[9]*x38
-    x40 = p[6]*x38
+    x29 = Le*mc
+    x30 = -ce*x29
+    x31 = Le*csf
+    x32 = Lr*csr
+    x33 = Lf*ce*csf - ce*x31 - ce*x32 - ke*x29 - x2
+    x34 = Le*ksf
+    x35 = Lr*ksr
+    x36 = Lf*ce*ksf + Lf*csf*ke - ce*x34 - ce*x35 - ke*x31 - ke*x32 - x13 - x15
+    x37 = Lf*ke*ksf - ke*x34 - ke*x35 - x24
+    x38 = Le**2
+    x39 = ce*x38
+    x40 = ke*x38
     x41 = 2*x4
     x42 = 2*x17
-    x43 = -p[2]*x4 + p[1]*x1 + x7 + x9
-    x44 = -p[2]*x17 + p[1]*x12 + x20 + x21
+    x43 = -Le*x4 + Lr*x1 + x7 + x9
+    x44 = -Le*x17 + Lr*x12 + x20 + x21
     x45 = -x29
-    x46 = p[0]*p[10] - x1 - x31 - x32
-    x47 = p[0]*p[7] - x12 - x34 - x35
+    x46 = Lf*csf - x1 - x31 - x32
+    x47 = Lf*ksf - x12 - x34 - x35
+    # outputs
     NP[0, 2] = x0
     NP[0, 3] = x11
     NP[0, 4] = x23
@@ -657,11 +1155,17 @@ def transfer_coeffs(p):
     NP[1, 3] = x33
     NP[1, 4] = x36
     NP[1, 5] = x37
-    NP[2, 1] = p[4]*p[3]
-    NP[2, 2] = p[4]*p[10] + p[4]*p[11] + p[3]*x39 + p[3]*x7 + p[3]*x9 + x0
-    NP[2, 3] = p[4]*p[7] + p[4]*p[8] + p[10]*x39 + p[10]*x9 + p[11]*x39 + p[11]*x7 + p[3]*x20 + p[3]*x21 + p[3]*x40 + x10 + 2*x3 + x32*x41 - 2*x5
-    NP[2, 4] = p[10]*x21 + p[10]*x40 + p[11]*x20 + p[11]*x40 + p[7]*x39 + p[7]*x9 + p[8]*x39 + p[8]*x7 + 2*x14 + 2*x16 - 2*x18 - 2*x19 + x22 + x32*x42 + x35*x41
-    NP[2, 5] = p[7]*x21 + p[7]*x40 + p[8]*x20 + p[8]*x40 + 2*x25 - 2*x26 + x27 + x35*x42
+    NP[2, 1] = Ic*mc
+    NP[2, 2] = Ic*csf + Ic*csr + mc*x39 + mc*x7 + mc*x9 + x0
+    NP[2, 3] = (
+            Ic*ksf + Ic*ksr + csf*x39 + csf*x9 + csr*x39 + csr*x7 + mc*x20 + mc*x21 + mc*x40 + x10
+            + 2*x3 + x32*x41 - 2*x5
+    )
+    NP[2, 4] = (
+            csf*x21 + csf*x40 + csr*x20 + csr*x40 + ksf*x39 + ksf*x9 + ksr*x39 + ksr*x7 + 2*x14
+            + 2*x16 - 2*x18 - 2*x19 + x22 + x32*x42 + x35*x41
+    )
+    NP[2, 5] = ksf*x21 + ksf*x40 + ksr*x20 + ksr*x40 + 2*x25 - 2*x26 + x27 + x35*x42
     NP[3, 0] = x0
     NP[3, 1] = x11
     NP[3, 2] = x23
@@ -670,13 +1174,13 @@ def transfer_coeffs(p):
     NP[4, 1] = x33
     NP[4, 2] = x36
     NP[4, 3] = x37
-    NQ[0, 3] = p[4]
+    NQ[0, 3] = Ic
     NQ[0, 4] = x43
     NQ[0, 5] = x44
     NQ[1, 3] = x45
     NQ[1, 4] = x46
     NQ[1, 5] = x47
-    NQ[3, 1] = p[4]
+    NQ[3, 1] = Ic
     NQ[3, 2] = x43
     NQ[3, 3] = x44
     NQ[4, 1] = x45
@@ -685,51 +1189,15 @@ def transfer_coeffs(p):
     return NP, NQ
 
 
-@njit(cache=True)
-def polyval(c, x):
-    """Horner evaluation of sum c[k] x^(n-1-k) (coefficients highest first) at real or complex x."""
-    acc = 0.0 * x
-    for k in range(c.shape[0]):
-        acc = acc * x + c[k]
-    return acc
-
-
-@njit(cache=True)
-def ratio(n, d):
-    """n / d for complex values; nan + nan i where d is exactly 0 (a pole), never an error."""
-    if d == 0:
-        return complex(np.nan, np.nan)
-    return n / d
-
-
-@njit(cache=True)
 def transfer(s, g, tau, p, out):
-    """Write every output's transfer function to the excitation at complex s into out (complex).
-
-    At a root of det A (a pole) the values are nan, not an error.
-    """
+    """Write each output's transfer function at complex s into out (complex); nan at a pole."""
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
-    E = g * cmath.exp(-s * tau)
-    D = polyval(P, s) + E * polyval(Q, s)
-    for k in range(NP.shape[0]):
-        out[k] = ratio(polyval(NP[k], s) + E * polyval(NQ[k], s), D)
-    return out
+    return transfer_from_coeffs(s, g, tau, P, Q, NP, NQ, out)
 
 
-@njit(cache=True)
 def frf(w, g, tau, p):
-    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex array.
-
-    At a pole on the axis (e.g. s = 0 when g = -P(0)/Q(0)) the values are nan, not an error.
-    """
+    """Frequency response H[k, j] of output k at s = i w[j] (w in rad/s), complex; nan at a pole."""
     P, Q = char_coeffs(p)
     NP, NQ = transfer_coeffs(p)
-    H = np.empty((NP.shape[0], w.shape[0]), dtype=np.complex128)
-    for j in range(w.shape[0]):
-        s = 1j * w[j]
-        E = g * cmath.exp(-s * tau)
-        D = polyval(P, s) + E * polyval(Q, s)
-        for k in range(NP.shape[0]):
-            H[k, j] = ratio(polyval(NP[k], s) + E * polyval(NQ[k], s), D)
-    return H
+    return frf_from_coeffs(w, g, tau, P, Q, NP, NQ)

@@ -149,19 +149,139 @@ def test_generation_is_deterministic_and_in_sync(tmp_path):
     assert mismatch == [] and errors == [], f"generated/ is out of sync ({mismatch}): run `make generate`"
 
 
-def test_generated_modules_import_only_numpy_and_numba():
+def test_generated_modules_import_only_numpy_numba_and_the_runtime():
     for path in (ROOT / "generated").glob("*.py"):
-        imports = {
-            line.split()[1].split(".")[0]
-            for line in path.read_text().splitlines()
-            if line.startswith(("import ", "from "))
-        }
-        assert imports <= {"cmath", "numpy", "numba"}, (path.name, imports)
+        imports = {line.split()[1] for line in path.read_text().splitlines() if line.startswith(("import ", "from "))}
+        assert imports <= {"cmath", "numpy", "numba", "halfcar_sym.runtime"}, (path.name, imports)
         text = path.read_text()
         assert "Do not edit by hand" in text and "make generate" in text
         assert "/work" not in text
         if path.name != "__init__.py":
             assert "@njit(cache=True)" in text
+
+
+def _contract_names_in_docstring() -> list[str]:
+    """Names the numbered items of the contract in ``halfcar_sym.codegen``'s docstring start with, in order."""
+    import re
+
+    import halfcar_sym.codegen as codegen
+
+    return re.findall(r"(?m)^\d+\. ``([A-Za-z_]+)", codegen.__doc__)
+
+
+def test_contract_docstring_lists_exactly_the_checked_names():
+    """The numbered list in the generator's docstring and the tuples the loader checks name the same items, in order."""
+    from halfcar_sym.codegen import KERNELS, METADATA, ORACLES
+
+    listed = _contract_names_in_docstring()
+    assert listed == [n for n, _ in METADATA] + [n for n, _ in KERNELS + ORACLES]
+    assert len(listed) == len(set(listed))
+
+
+def test_shipped_modules_keep_the_contract():
+    """Every generated module passes the loader's check; its kernels return the shapes the contract states."""
+    from halfcar_sym.core.loader import check_module, model_names
+
+    for name in model_names():
+        model = load_model(name)
+        k, p, n, m = model.kernels, model.defaults, model.kernels.N_DOF, len(model.output_names)
+        check_module(k)
+        P, Q = k.char_coeffs(p)
+        assert (P.shape, Q.shape) == ((k.DEGREE_P + 1,), (k.DEGREE_Q + 1,))
+        assert [a.shape for a in k.matrices(p)] == [(n, n)] * 4 + [(n,)]
+        assert [a.shape for a in k.first_order(-1.0, p)] == [(2 * n, 2 * n)] * 2 + [(2 * n,)]
+        assert k.output_matrix(p).shape == (m, n)
+        H = k.frf(np.array([1.0, 2.0, 3.0]), -1.0, 0.01, p)
+        assert H.shape == (m, 3) and H.dtype == np.complex128
+        assert k.crossing_coeffs(-1.0, p).shape == (k.DEGREE_P + 1,)
+
+
+def _broken_module(drop: str = "", **change):
+    import types
+
+    base = load_model("oscillator").kernels
+    module = types.ModuleType("halfcar_sym.generated.broken")
+    module.__dict__.update({k: v for k, v in vars(base).items() if k != drop and not k.startswith("__")})
+    module.__dict__.update(change)
+    return module
+
+
+@pytest.mark.parametrize(
+    ("drop", "change", "needle"),
+    [
+        ("char_det_ds", {}, "has no kernel char_det_ds; regenerate it"),
+        ("crossing_coeffs", {}, "has no kernel crossing_coeffs"),
+        ("GAIN_UNIT", {}, "has no GAIN_UNIT"),
+        ("", {"frf": 3.0}, "has no kernel frf"),
+        ("", {"first_order": lambda p: p}, "kernel first_order takes ('p',), not ('g', 'p')"),
+        ("", {"PARAM_DEFAULTS": (0.05,)}, "PARAM_DEFAULTS has 1 entries for 2 parameters"),
+        ("", {"OUTPUT_ORDERS": (0, 2, 1)}, "OUTPUT_ORDERS has 3 entries for 2 outputs"),
+        ("", {"P_LATEX": ("1",)}, "P_LATEX has 1 entries for 3 P coefficients"),
+        ("", {"N_DOF": "1"}, "N_DOF is a str, not a int"),
+    ],
+)
+def test_module_breaking_the_contract_is_refused(drop, change, needle):
+    from halfcar_sym.core.errors import ModelError
+    from halfcar_sym.core.loader import check_module
+
+    with pytest.raises(ModelError) as err:
+        check_module(_broken_module(drop, **change))
+    message = str(err.value)
+    assert needle in message and "\n" not in message and "halfcar_sym.generated.broken" in message
+
+
+def test_load_model_checks_the_module(monkeypatch):
+    """``load_model`` refuses a module without a kernel (as a stale generated/ would be)."""
+    import halfcar_sym.core.loader as loader
+    from halfcar_sym.core.errors import ModelError
+
+    broken = _broken_module("frf_from_coeffs")
+    monkeypatch.setattr(loader.importlib, "import_module", lambda name: broken)
+    with pytest.raises(ModelError, match="has no kernel frf_from_coeffs"):
+        loader.load_model("oscillator")
+
+
+def test_generated_bodies_are_sectioned_and_wrapped():
+    """No generated line is longer than 130 characters; compiled bodies read inputs, intermediate terms, outputs."""
+    for path in (ROOT / "generated").glob("*.py"):
+        text = path.read_text()
+        longest = max(len(line) for line in text.splitlines())
+        assert longest <= 130, (path.name, longest)
+    body = (ROOT / "generated" / "halfcar.py").read_text().split("def char_det_ds(")[1].split("\ndef ")[0]
+    heads = [line.strip() for line in body.splitlines() if line.strip().startswith("# ")]
+    assert heads[0] == "# inputs" and heads[-1] == "# outputs"
+    assert any(h.startswith("# intermediate terms (") for h in heads)
+    assert "    Lf = p[" in body
+
+
+def test_wrapping_changes_only_whitespace():
+    """A wrapped expression evaluates to the same float, bit for bit, as the one-line text."""
+    from halfcar_sym.codegen.kernel import wrap
+
+    text = " + ".join(f"{k}.25*x**{k % 5} - {k}.5/x" for k in range(60))
+    lines = wrap("    y = ", text, width=60)
+    assert len(lines) > 3 and max(len(line) for line in lines) <= 60
+    x = 1.37
+    scope: dict = {"x": x}
+    exec("\n".join(line[4:] for line in lines), scope)
+    assert scope["y"] == eval(text, {"x": x})
+
+
+def test_runtime_and_contract_import_no_sympy():
+    """``halfcar_sym.runtime`` imports cmath, numpy and numba only; loading a model pulls in no SymPy."""
+    import ast
+
+    tree = ast.parse((ROOT / "halfcar_sym" / "runtime.py").read_text())
+    imports = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    imports |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    assert imports <= {"__future__", "cmath", "numpy", "numba"}, imports
+    code = (
+        "import sys; from halfcar_sym import load_model\n"
+        "for name in ('halfcar', 'halfcar-paper', 'oscillator'): load_model(name)\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'sympy'))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.strip() == "[]"
 
 
 def test_kernels_agree_with_jit_disabled():

@@ -242,11 +242,19 @@ def stable_delay_intervals(
 
 
 @njit(cache=True)
+def _copy_rows(dst, src, n):
+    """``dst[:n] = src[:n]`` element by element (slice assignment compiles numba's string formatting)."""
+    for i in range(n):
+        for k in range(src.shape[1]):
+            dst[i, k] = src[i, k]
+
+
+@njit(cache=True)
 def _append(buf, n, values):
     """``buf`` (rows x k, float) with room for one more row, the row written at ``n``."""
     if n >= buf.shape[0]:
         new = np.empty((2 * buf.shape[0] + 16, buf.shape[1]))
-        new[:n] = buf[:n]
+        _copy_rows(new, buf, n)
         buf = new
     for k in range(buf.shape[1]):
         buf[n, k] = values[k]
@@ -272,7 +280,7 @@ def _emit_gap(rows, n_rows, first_t, first_w, counts):
                 best = k
         if n_rows >= rows.shape[0]:
             new = np.empty((2 * rows.shape[0] + 16, 4))
-            new[:n_rows] = rows[:n_rows]
+            _copy_rows(new, rows, n_rows)
             rows = new
         rows[n_rows, 0] = first_t[best]
         rows[n_rows, 1] = first_w[best]
@@ -512,6 +520,17 @@ class ChartResult:
         return [(float(lo), float(hi)) for lo, hi in zip(self.interval_lo[a:b], self.interval_hi[a:b])]
 
 
+def _check_totals(gains: np.ndarray, totals: np.ndarray, margin: float, tau_max: float) -> None:
+    """``SizeLimitError`` if a column crosses more often than a count can be held exactly (huge ``|g| tau``)."""
+    if totals.size and not (np.all(np.isfinite(totals)) and totals.max() < limits.MAX_COUNT):
+        worst = int(np.argmax(np.where(np.isfinite(totals), totals, np.inf)))
+        about = f"about {totals[worst]:.3g}" if np.isfinite(totals[worst]) else "too many to count"
+        raise SizeLimitError(
+            f"gain {gains[worst]:g}: {about} crossings of Re s = {-margin:g} up to delay {tau_max:g} s, and a count "
+            f"holds at most {limits.MAX_COUNT:.3g} exactly; use smaller gains or a shorter delay window"
+        )
+
+
 def _check_grid(gains: np.ndarray, delays: np.ndarray, margin: float) -> None:
     if gains.ndim != 1 or delays.ndim != 1:
         raise InputError("gains and delays must be 1-D arrays")
@@ -592,6 +611,7 @@ def chart(
         di_gain, di_freq = (float(v) for v in delay_independent_bound(P, Q))
     else:
         di_gain = di_freq = None
+    _check_totals(gains, totals, margin, float(sorted_delays[-1]) if n_d else 0.0)
     return ChartResult(
         gains=gains,
         delays=delays,

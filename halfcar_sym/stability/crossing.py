@@ -34,6 +34,7 @@ from halfcar_sym.stability.polynomials import (
     routh_count,
     square_magnitude,
 )
+from halfcar_sym.stability.sorting import stable_order
 
 TWO_PI = 2.0 * math.pi
 #: |Q(i w)| and |P(i w)| both below this (relative to their term sizes) means a common root on the axis.
@@ -46,7 +47,9 @@ def crossing_polynomials(P, Q):
     pp = square_magnitude(P)
     qq0 = square_magnitude(Q)
     qq = np.zeros(pp.shape[0])
-    qq[pp.shape[0] - qq0.shape[0] :] = qq0
+    off = pp.shape[0] - qq0.shape[0]
+    for k in range(qq0.shape[0]):
+        qq[off + k] = qq0[k]
     return pp, qq
 
 
@@ -250,8 +253,21 @@ def branch_events(omega, theta, change, m, tau_max):
             chs[e] = change[j]
             e += 1
             k += 1
-    order = np.argsort(taus[:e], kind="mergesort")
-    return taus[:e][order], ws[:e][order], chs[:e][order]
+    taus, ws, chs = sorted_events(taus[:e], ws[:e], chs[:e])
+    return taus, ws, chs
+
+
+@njit(cache=True)
+def sorted_events(taus, ws, chs):
+    """The events ``(taus, ws, chs)`` sorted by delay, ties in their given order (new arrays)."""
+    order = stable_order(taus)
+    n = order.shape[0]
+    t_out, w_out, c_out = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64)
+    for i in range(n):
+        t_out[i] = taus[order[i]]
+        w_out[i] = ws[order[i]]
+        c_out[i] = chs[order[i]]
+    return t_out, w_out, c_out
 
 
 @njit(cache=True)
@@ -308,6 +324,22 @@ def check_gain_range(P: np.ndarray, Q: np.ndarray, gain: float) -> None:
         c = pp - np.float64(gain) ** 2 * qq
     if not np.all(np.isfinite(c)):
         raise InputError(f"gain {gain:g}: the crossing polynomial |P|^2 - g^2 |Q|^2 overflows float64 at this gain")
+    # Fujiwara's bound on its roots x = w^2: evaluating it up there must not overflow either
+    nz = np.flatnonzero(c)
+    if nz.size < 2:
+        return
+    lead, rest = c[nz[0]], c[nz[0] + 1 :]
+    k = np.arange(1, rest.size + 1, dtype=np.float64)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        ratios = np.abs(rest / lead)
+        ratios[-1] /= 2.0
+        log_bound = math.log(2.0) + float(np.max(np.where(ratios > 0, np.log(ratios) / k, -np.inf)))
+    degree = rest.size
+    if degree * max(log_bound, 0.0) + math.log(abs(lead)) > 700.0:
+        raise InputError(
+            f"gain {gain:g}: the crossing frequencies (up to about {math.exp(log_bound / 2):.3g} rad/s) are "
+            "beyond what float64 can evaluate the crossing polynomial at"
+        )
 
 
 def _pq(model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

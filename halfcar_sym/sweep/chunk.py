@@ -25,7 +25,8 @@ Analyses (per sample, parameters ``p``):
   through ``stability_row`` (collocation, ``roots.rightmost_roots``), with the
   same results to rounding.
 * ``optimise``: ``(g, tau)`` re-optimised for the sample
-  (``optimise.optimise`` with its defaults): ``gain``, ``delay``,
+  (``optimise.optimise`` with the sweep's ``objective``, by default the
+  library's, and the default search settings): ``gain``, ``delay``,
   ``objective``, ``passive_objective``, ``improvement_percent``,
   ``spectral_abscissa`` at the optimum, ``stable`` (a verified optimum was
   found), and ``gain_bound``.
@@ -38,6 +39,7 @@ and stops the sweep.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -47,6 +49,7 @@ import numpy as np
 
 from halfcar_sym.core.errors import ComputationError
 from halfcar_sym.core.loader import Model, load_model
+from halfcar_sym.response.objective import ObjectiveSpec
 from halfcar_sym.stability import chart, crossing, roots
 from halfcar_sym.sweep.config import DEFAULT_DELAY_MAX, RESULT_COLUMNS, SweepConfig
 from halfcar_sym.sweep.files import Table, encode_chunk, flat_intervals, split_intervals, write_into
@@ -87,13 +90,14 @@ def stability_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: 
     }
 
 
-def optimise_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: float) -> dict:
+def optimise_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: float,
+                 objective: ObjectiveSpec | None = None) -> dict:
     """The ``optimise`` results of one sample: ``(g, tau)`` re-optimised (``g``, ``tau`` unused)."""
     from halfcar_sym.response import optimise
 
     bound = gain_bound(model, p)
     try:
-        best = optimise.optimise(model, p)
+        best = optimise.optimise(model, p, objective)
     except optimise.NoFeasiblePoint:
         return {**_failed("optimise"), "gain_bound": bound}
     return {
@@ -127,14 +131,17 @@ def _sample(row_fn: Callable[..., dict], model: Model, p: np.ndarray, g: float, 
 
 def run_chunk(
     model_name: str, rows: np.ndarray, g: float, tau: float, analysis: str = "stability",
-    delay_max: float = DEFAULT_DELAY_MAX,
+    delay_max: float = DEFAULT_DELAY_MAX, objective: ObjectiveSpec | None = None,
 ) -> Table:
     """Results of ``analysis`` for every parameter row (``rows``: samples x model parameters).
 
     A pure function of its arguments; the columns are ``RESULT_COLUMNS[analysis]``.
+    ``objective`` is the ``optimise`` analysis' J (``None``: the library's default).
     """
     model = load_model(model_name)
     row_fn = ROW_FUNCTIONS[analysis]
+    if analysis == "optimise":
+        row_fn = functools.partial(row_fn, objective=objective)
     rows = np.asarray(rows, dtype=np.float64)
     if analysis == "stability":  # one compiled pass; rows it cannot verify go through stability_row
         return stability_rows(model, rows, g, tau, delay_max,
@@ -190,7 +197,8 @@ def chunk_table(config: SweepConfig, index: int, values: np.ndarray) -> Table:
     table: Table = {"sample": np.arange(start, stop, dtype=np.int64)}
     for k, name in enumerate(config.varied):
         table[name] = values[:, k].copy()
-    table.update(run_chunk(config.model, rows, config.gain, config.delay, config.analysis, config.delay_max))
+    table.update(run_chunk(config.model, rows, config.gain, config.delay, config.analysis, config.delay_max,
+                           config.objective))
     return table
 
 

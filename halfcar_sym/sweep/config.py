@@ -13,6 +13,7 @@ from halfcar_sym import __version__
 from halfcar_sym.core import limits
 from halfcar_sym.core.loader import load_model
 from halfcar_sym.core.params import ParameterError
+from halfcar_sym.response.objective import ObjectiveSpec
 from halfcar_sym.sweep.files import Schema
 from halfcar_sym.sweep.sampling import VarySpec
 
@@ -89,6 +90,7 @@ class SweepConfig:
     chunk: int | None = None  # samples per chunk; None: default_chunk(samples)
     delay_max: float | None = None  # s; None: max(DEFAULT_DELAY_MAX, 2 * delay)
     fmt: str = "parquet"
+    objective: ObjectiveSpec | None = None  # J of the optimise analysis (None: the library's default)
 
     def __post_init__(self) -> None:
         if self.delay_max is None:
@@ -103,13 +105,13 @@ class SweepConfig:
         if not (math.isfinite(self.gain) and math.isfinite(self.delay)) or self.delay < 0:
             raise ParameterError(f"need a finite gain and a finite delay >= 0, got {self.gain!r}, {self.delay!r}")
         if not math.isfinite(self.delay_max) or self.delay_max <= 0:
-            raise ParameterError(f"--delay-max {self.delay_max!r}: need a finite delay > 0 s")
+            raise ParameterError(f"delay_max {self.delay_max!r}: need a finite delay > 0 s")
         if self.analysis == "stability" and self.delay_max < self.delay:
-            raise ParameterError(f"--delay-max {self.delay_max:g} s is below the delay {self.delay:g} s")
+            raise ParameterError(f"delay_max {self.delay_max:g} s is below the delay {self.delay:g} s")
         if self.fmt not in ("parquet", "csv"):
             raise ParameterError(f"unknown format {self.fmt!r} (known: parquet, csv)")
         if not self.vary:
-            raise ParameterError("--vary: give at least one NAME=SPEC")
+            raise ParameterError("vary: give at least one NAME=SPEC")
 
     @property
     def varied(self) -> tuple[str, ...]:
@@ -142,7 +144,7 @@ class SweepConfig:
     def manifest(self) -> dict:
         """The JSON-ready record of the arguments, stored as ``sweep.json``."""
         model = load_model(self.model)
-        return {
+        manifest = {
             "layout_version": LAYOUT_VERSION,
             "package_version": __version__,
             "model": self.model,
@@ -159,6 +161,9 @@ class SweepConfig:
             "format": self.fmt,
             "columns": [list(c) for c in self.schema],
         }
+        if self.analysis == "optimise":
+            manifest["objective"] = (self.objective or ObjectiveSpec()).for_model(model).as_json()
+        return manifest
 
 
 __all__ = [

@@ -46,29 +46,29 @@ def prepare_folder(folder: Path, manifest: dict, create: bool = True) -> None:
     """
     path = folder / MANIFEST
     if folder.exists() and not folder.is_dir():
-        raise OutputError(f"--out {folder} is not a folder")
+        raise OutputError(f"out {folder} is not a folder")
     if path.exists():
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
-            raise ParameterError(f"--out {folder}: unreadable {MANIFEST} ({exc})") from None
+            raise ParameterError(f"out {folder}: unreadable {MANIFEST} ({exc})") from None
         if old != manifest:
             diff = sorted(k for k in set(old) | set(manifest) if old.get(k) != manifest.get(k))
             raise ParameterError(
-                f"--out {folder} holds a different sweep ({', '.join(diff)} differ); use another --out or remove it"
+                f"out {folder} holds a different sweep ({', '.join(diff)} differ); use another out folder or remove it"
             )
         own = own_names(manifest)
         names = sorted(p.name for p in folder.iterdir())
         foreign = [n for n in names if n not in own and not _leftover(n, own)]
         if foreign:
             more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
-            raise OutputError(f"--out {folder} holds {foreign[0]}{more}, which this sweep did not write; "
-                              "move it away or use another --out")
+            raise OutputError(f"out {folder} holds {foreign[0]}{more}, which this sweep did not write; "
+                              "move it away or use another out folder")
         if create:
             remove_leftovers(folder, manifest)
         return
     if folder.exists() and any(folder.iterdir()):
-        raise OutputError(f"--out {folder} exists, is not empty and holds no {MANIFEST}; use another folder")
+        raise OutputError(f"out {folder} exists, is not empty and holds no {MANIFEST}; use another folder")
     if create:
         write_text(path, json.dumps(manifest, indent=2) + "\n")
 

@@ -51,6 +51,7 @@ import numpy as np
 from halfcar_sym.core.io import write_bytes, write_text
 from halfcar_sym.core.loader import Model
 from halfcar_sym.core.params import ParameterError
+from halfcar_sym.response.objective import ObjectiveSpec
 from halfcar_sym.sweep import summary as sweep_summary
 from halfcar_sym.sweep.chunk import (
     SEEKABLE_DESIGNS,
@@ -75,11 +76,11 @@ from halfcar_sym.sweep.folder import MANIFEST, SUMMARY, prepare_folder, remove_l
 from halfcar_sym.sweep.sampling import draw_samples
 
 
-def nominal_optimum(model: Model, p: np.ndarray) -> tuple[float, float]:
+def nominal_optimum(model: Model, p: np.ndarray, objective: ObjectiveSpec | None = None) -> tuple[float, float]:
     """The default ``(g, tau)`` of a sweep: ``optimise`` at the nominal parameters (its defaults)."""
     from halfcar_sym.response import optimise
 
-    best = optimise.optimise(model, p)
+    best = optimise.optimise(model, p, objective)
     return float(best.gain), float(best.delay)
 
 
