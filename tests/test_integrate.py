@@ -276,3 +276,25 @@ def test_jit_off_gives_the_same_numbers(oscillator):
     Cy, Cd = output_weights(oscillator, p)
     s = integrate(A0, A1, B, 0.05, 0.73, 2.0, 1.3, Cy, Cd, np.linspace(0, 0.73, 7), max_step=0.01)
     np.testing.assert_allclose(python, np.concatenate([s.rms, s.z.ravel()]), rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.slow
+def test_kernel_cache_serves_a_second_process(tmp_path):
+    """The kernels' records (named tuples) survive numba's on-disk cache: a second process compiles nothing."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np\n"
+        "from halfcar_sym import load_model\n"
+        "from halfcar_sym.timedomain.simulate import simulate\n"
+        "m = load_model('oscillator'); p = m.parameters()\n"
+        "print(simulate(m, p, 0.5, 0.3, t_end=0.7).rms[0])\n"
+    )
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path), NUMBA_DEBUG_CACHE="1")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+            for _ in range(2)]
+    assert "rk4_dde" in runs[0].stdout and "data saved" in runs[0].stdout  # the first one fills the cache
+    assert "data saved" not in runs[1].stdout and "rk4_dde" in runs[1].stdout  # the second one only loads it
+    assert runs[0].stdout.splitlines()[-1] == runs[1].stdout.splitlines()[-1]

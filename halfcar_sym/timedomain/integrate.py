@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -43,7 +44,70 @@ ORDER = 4
 STEP_FACTOR = 0.02
 
 
-@njit(cache=True, inline="always")
+class LinearDde(NamedTuple):
+    """The right-hand side ``y' = A0 y + A1c y[dcols](t - tau) + B u(t)``.
+
+    ``A1c``: the columns ``dcols`` of A1, the state components the delayed term reads
+    (none for ``m = 0``, where the caller folds A1 into A0).
+    """
+
+    A0: np.ndarray
+    A1c: np.ndarray
+    B: np.ndarray
+    dcols: np.ndarray
+
+
+class Drive(NamedTuple):
+    """The excitation ``u(t) = force cos(omega t)`` (input unit, rad/s)."""
+
+    force: float
+    omega: float
+
+
+class StepGrid(NamedTuple):
+    """``n_steps`` steps of ``h`` (s), ``h = tau / m``, then one of ``h_last`` (0: none), and their maps.
+
+    ``MT``: the transpose of ``step_matrix`` for ``h``; ``MT_last`` that of the final step.
+    """
+
+    h: float
+    m: int
+    n_steps: int
+    h_last: float
+    MT: np.ndarray
+    MT_last: np.ndarray
+
+
+class HistoryGrid(NamedTuple):
+    """The state at t = 0 and the history of the delayed components on the grid ``t_j = j h``, ``j = -m .. 0``.
+
+    ``stage[j + m, i]`` = phi(t_j + c_i h) (j < 0), ``y[j + m]`` = phi(t_j), ``f[j + m]`` =
+    phi'(t_j) (left derivative at 0).
+    """
+
+    y0: np.ndarray
+    stage: np.ndarray
+    y: np.ndarray
+    f: np.ndarray
+
+
+class OutputMap(NamedTuple):
+    """Outputs ``z = Gy y + Gd y_delayed + gb u``: ``Cy y + Cd y'`` with ``y'`` from the right-hand side."""
+
+    Gy: np.ndarray
+    Gd: np.ndarray
+    gb: np.ndarray
+
+
+class Samples(NamedTuple):
+    """Sample times (sorted, s) and where the samples go: ``z[k]`` the outputs, ``y[k]`` the state."""
+
+    t: np.ndarray
+    z: np.ndarray
+    y: np.ndarray
+
+
+@njit(cache=True)
 def _hermite_coeffs(h, theta):
     """Weights of (y0, f0, y1, f1) in the cubic Hermite interpolant on a step of length h at fraction theta."""
     t2 = theta * theta
@@ -51,7 +115,7 @@ def _hermite_coeffs(h, theta):
     return 2.0 * t3 - 3.0 * t2 + 1.0, (t3 - 2.0 * t2 + theta) * h, 3.0 * t2 - 2.0 * t3, (t3 - t2) * h
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _past_dense(j, theta, h, m, grid_y, grid_f, hist_y, hist_f, out):
     """Delayed components at t_j + theta h of a past step j (j < 0: the history grid), by cubic Hermite."""
     a, b, c, d = _hermite_coeffs(h, theta)
@@ -66,7 +130,7 @@ def _past_dense(j, theta, h, m, grid_y, grid_f, hist_y, hist_f, out):
             out[r] = a * grid_y[i0, r] + b * grid_f[i0, r] + c * grid_y[i1, r] + d * grid_f[i1, r]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _apply(MT, v, w):
     """w = M v for M stored transposed (MT = M^T), as column updates (2-D indexing: no row views)."""
     for r in range(w.shape[0]):
@@ -77,61 +141,173 @@ def _apply(MT, v, w):
             w[r] += MT[j, r] * vj
 
 
-@njit(cache=True)
-def rk4_dde(MT, MT_last, A0, A1c, B, Gy, Gd, gb, dcols, force, omega, h, m, n_steps, h_last, y0, hist_stage, hist_y,
-            hist_f, out_t, bound, out_z, out_y, sq):
-    """Integrate y' = A0 y + A1 y(t - m h) + B force cos(omega t) by RK4 with step h (see the module doc).
+# The helpers below run once per step or per sample, so they take arrays, not records (a record handed to a
+# helper costs a reference-count update per array on every call).  ``inline="always"`` marks the ones that
+# are faster written into the loop; the others (``_apply`` above all) are faster as plain calls, which pass
+# their arrays without reference counting.  Measured on the half-car's 5 s run, bench/bench_simulation.py.
+#
+# Offsets in v = [y, D1, D2, D3, D4, D1', u0, u_mid, u_end] and w = [y1, f1[dcols], Y2c, Y3c, Y4c, z1..z4]
+# (n states, nd delayed components): D_i at n + (i - 1) nd, D1' at n + 4 nd, u at n + 5 nd; f1 at n,
+# Y2c at n + nd, z1 at n + 4 nd.
 
-    One RK4 step is the linear map ``w = M v`` of ``step_matrix`` (``MT`` = its transpose;
-    ``MT_last`` that of the final step of length ``h_last``, 0 for none).  ``A1c``: the
-    columns ``dcols`` of A1, the state components the delayed term reads (none for
-    ``m = 0``, where the caller folds A1 into A0).  ``y0``: the state at t = 0.  History of
-    the delayed components, ``j = -m .. 0``: ``hist_stage[j + m, i]`` = phi(t_j + c_i h)
-    (j < 0), ``hist_y[j + m]`` = phi(t_j), ``hist_f[j + m]`` = phi'(t_j) (left derivative
-    at 0).  Samples at the sorted times ``out_t`` go to ``out_y`` (states, cubic Hermite)
-    and ``out_z`` (outputs ``Gy y + Gd y_delayed + gb u``, i.e. ``Cy y + Cd y'`` with
-    ``y'`` from the right-hand side); ``sq[k]`` receives ``int z_k^2 dt``.  Returns
-    ``(samples written, time reached, stopped)``; ``stopped`` when the state left
-    ``|y_r| <= bound`` or stopped being finite, at the time reached (no sample is
-    written from that step).
+
+@njit(cache=True)
+def _delay_memory(system, force, m, history):
+    """``(ring, grid_y, grid_f)`` at t = 0: the delayed components' stage values of steps ``-m .. -1``
+    (``ring[j % m, i]``), and their values and slopes on the dense-output grid (``m + 2`` rows, row 0 = t = 0).
+
+    The slope at t = 0 is y'(0+), with the delayed state phi(-tau).
     """
-    n = y0.shape[0]
-    nd = dcols.shape[0]
-    nz = sq.shape[0]
-    n_out = out_t.shape[0]
-    # Offsets in v = [y, D1, D2, D3, D4, D1', u0, u_mid, u_end] and w = [y1, f1[dcols], Y2c, Y3c, Y4c, z1..z4].
-    i_d = n
-    i_u = n + 5 * nd
-    o_f = n
-    o_s = n + nd
-    o_z = n + 4 * nd
-    stage_ring = np.zeros((max(m, 1), 4, nd))
+    A0, A1c, B, dcols = system
+    y0, stage = history.y0, history.stage
+    n, nd = y0.shape[0], dcols.shape[0]
+    ring = np.zeros((max(m, 1), 4, nd))
+    grid_y = np.zeros((m + 2, nd))
+    grid_f = np.zeros((m + 2, nd))
     for j in range(m):
         for i in range(4):
             for r in range(nd):
-                stage_ring[j, i, r] = hist_stage[j, i, r]
-    grid_y = np.zeros((m + 2, nd))
-    grid_f = np.zeros((m + 2, nd))
-    v = np.zeros(MT.shape[0])
-    w = np.zeros(MT.shape[1])
-    fa = np.zeros(n)
-    fb = np.zeros(n)
-    yi = np.zeros(n)
-    di = np.zeros(nd)
-    for k in range(nz):
-        sq[k] = 0.0
-    for r in range(n):
-        v[r] = y0[r]
-    # f_0[dcols] = y'(0+) of the delayed components, with the delayed state phi(-tau).
+                ring[j, i, r] = stage[j, i, r]
     for r in range(nd):
         c = dcols[r]
         acc = B[c] * force
         for q in range(n):
             acc += A0[c, q] * y0[q]
         for q in range(nd):
-            acc += A1c[c, q] * hist_stage[0, 0, q]
+            acc += A1c[c, q] * stage[0, 0, q]
         grid_y[0, r] = y0[c]
         grid_f[0, r] = acc
+    return ring, grid_y, grid_f
+
+
+@njit(cache=True, inline="always")
+def _from_ring(step, m, n, dcols, ring, v):
+    """Delayed stages of step ``step - m`` from the ring into ``v``; this step's first stage into the ring."""
+    nd = dcols.shape[0]
+    slot = step % m
+    for r in range(nd):
+        for i in range(4):
+            v[n + i * nd + r] = ring[slot, i, r]
+        ring[slot, 0, r] = v[dcols[r]]
+    nxt = (step + 1) % m  # holds step + 1 - m (for m = 1: this step, just stored)
+    for r in range(nd):
+        v[n + 4 * nd + r] = ring[nxt, 0, r]
+
+
+@njit(cache=True, inline="always")
+def _into_ring(slot, n, w, ring):
+    """This step's stages 2-4 of the delayed components (``w``) into the ring."""
+    nd = ring.shape[2]
+    for r in range(nd):
+        ring[slot, 1, r] = w[n + nd + r]
+        ring[slot, 2, r] = w[n + 2 * nd + r]
+        ring[slot, 3, r] = w[n + 3 * nd + r]
+
+
+@njit(cache=True)
+def _short_step(j, hs, h, m, grid_y, grid_f, hist_y, hist_f, MT_last, v, w, di):
+    """The final step, of length ``hs < h`` (``m > 0``): delayed stages from the dense output of past step ``j``."""
+    nd = di.shape[0]
+    n = v.shape[0] - 5 * nd - 3
+    for i, theta in enumerate((0.0, 0.5 * hs / h, 0.5 * hs / h, hs / h)):
+        _past_dense(j, theta, h, m, grid_y, grid_f, hist_y, hist_f, di)
+        for r in range(nd):
+            v[n + i * nd + r] = di[r]
+    for r in range(nd):
+        v[n + 4 * nd + r] = v[n + 3 * nd + r]
+    _apply(MT_last, v, w)
+
+
+@njit(cache=True, inline="always")
+def _add_squares(w, o_z, hs, sq):
+    """``sq[k] += int z_k^2 dt`` over the step, by the RK4 weights on the stage outputs (at ``w[o_z:]``)."""
+    nz = sq.shape[0]
+    for k in range(nz):
+        z1 = w[o_z + k]
+        z2 = w[o_z + nz + k]
+        z3 = w[o_z + 2 * nz + k]
+        z4 = w[o_z + 3 * nz + k]
+        sq[k] += hs / 6.0 * (z1 * z1 + 2.0 * (z2 * z2 + z3 * z3) + z4 * z4)
+
+
+@njit(cache=True)
+def _inside(w, n, bound):
+    """Whether the new state ``w[:n]`` is finite and inside ``|y_r| <= bound``."""
+    for r in range(n):
+        if not (abs(w[r]) <= bound):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _store_dense(step, n, dcols, w, grid_y, grid_f):
+    """Keep the delayed components and their slopes at the step's end (``w[dcols]``, ``w[n:]``) for the dense output."""
+    g = (step + 1) % grid_y.shape[0]
+    for r in range(dcols.shape[0]):
+        grid_y[g, r] = w[dcols[r]]
+        grid_f[g, r] = w[n + r]
+
+
+@njit(cache=True, inline="always")
+def _end_slopes(A0, A1c, B, u0, u1, v, w, fa, fb):
+    """``fa``, ``fb``: the slopes at the step's start and end, from the right-hand side."""
+    n, nd = A0.shape[0], A1c.shape[1]
+    for r in range(n):
+        a = B[r] * u0
+        b = B[r] * u1
+        for q in range(n):
+            a += A0[r, q] * v[q]
+            b += A0[r, q] * w[q]
+        for q in range(nd):
+            a += A1c[r, q] * v[n + q]
+            b += A1c[r, q] * v[n + 4 * nd + q]
+        fa[r] = a
+        fb[r] = b
+
+
+@njit(cache=True, inline="always")
+def _hermite_state(hs, theta, v, fa, w, fb, yi):
+    """``yi``: the state at fraction ``theta`` of a step of length ``hs``, by cubic Hermite."""
+    a, b, c, d = _hermite_coeffs(hs, theta)
+    for r in range(yi.shape[0]):
+        yi[r] = a * v[r] + b * fa[r] + c * w[r] + d * fb[r]
+
+
+@njit(cache=True, inline="always")
+def _write_sample(k, u, yi, di, Gy, Gd, gb, out_z, out_y):
+    """Sample ``k``: outputs ``Gy yi + Gd di + gb u`` and the state ``yi``."""
+    for j in range(gb.shape[0]):
+        acc = gb[j] * u
+        for q in range(yi.shape[0]):
+            acc += Gy[j, q] * yi[q]
+        for q in range(di.shape[0]):
+            acc += Gd[j, q] * di[q]
+        out_z[k, j] = acc
+    for r in range(yi.shape[0]):
+        out_y[k, r] = yi[r]
+
+
+@njit(cache=True)
+def rk4_dde(system, drive, grid, history, outputs, samples, bound, sq):
+    """Integrate y' = A0 y + A1 y(t - m h) + B force cos(omega t) by RK4 with step h (see the module doc).
+
+    The records are described at their classes; each step is the map ``w = M v`` of ``step_matrix``.
+    Samples at ``samples.t`` go to ``samples.y`` and ``samples.z``; ``sq[k]`` receives ``int z_k^2 dt``.
+    Returns ``(samples written, time reached, stopped)``; ``stopped`` when the state left ``|y_r| <= bound``
+    or stopped being finite, at the time reached (no sample is written from that step).
+    """
+    A0, A1c, B, dcols = system
+    force, omega = drive
+    h, m, n_steps, h_last, MT, MT_last = grid
+    Gy, Gd, gb = outputs
+    out_t, out_z, out_y = samples
+    y0, _, hist_y, hist_f = history
+    n, nd, n_out = A0.shape[0], dcols.shape[0], out_t.shape[0]
+    ring, grid_y, grid_f = _delay_memory(system, force, m, history)
+    v, w = np.zeros(MT.shape[0]), np.zeros(MT.shape[1])
+    fa, fb, yi, di = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(nd)
+    v[:n] = y0
+    sq[:] = 0.0
     k_out = 0
     total = n_steps + (1 if h_last > 0.0 else 0)
     u0 = force
@@ -141,81 +317,33 @@ def rk4_dde(MT, MT_last, A0, A1c, B, Gy, Gd, gb, dcols, force, omega, h, m, n_st
         t0 = step * h
         t1 = t0 + hs if last else (step + 1) * h
         u1 = force * math.cos(omega * t1)
-        v[i_u] = u0
-        v[i_u + 1] = force * math.cos(omega * (t0 + 0.5 * hs))
-        v[i_u + 2] = u1
+        v[n + 5 * nd], v[n + 5 * nd + 1], v[n + 5 * nd + 2] = u0, force * math.cos(omega * (t0 + 0.5 * hs)), u1
         if m > 0 and not last:
-            slot = step % m
-            for r in range(nd):
-                for i in range(4):
-                    v[i_d + i * nd + r] = stage_ring[slot, i, r]
-                stage_ring[slot, 0, r] = v[dcols[r]]
-            nxt = (step + 1) % m  # holds step + 1 - m (for m = 1: this step, just stored)
-            for r in range(nd):
-                v[i_d + 4 * nd + r] = stage_ring[nxt, 0, r]
+            _from_ring(step, m, n, dcols, ring, v)
             _apply(MT, v, w)
-            for r in range(nd):
-                stage_ring[slot, 1, r] = w[o_s + r]
-                stage_ring[slot, 2, r] = w[o_s + nd + r]
-                stage_ring[slot, 3, r] = w[o_s + 2 * nd + r]
+            _into_ring(step % m, n, w, ring)
         elif m > 0:
-            for i, theta in enumerate((0.0, 0.5 * hs / h, 0.5 * hs / h, hs / h)):
-                _past_dense(step - m, theta, h, m, grid_y, grid_f, hist_y, hist_f, di)
-                for r in range(nd):
-                    v[i_d + i * nd + r] = di[r]
-            for r in range(nd):
-                v[i_d + 4 * nd + r] = v[i_d + 3 * nd + r]
-            _apply(MT_last, v, w)
+            _short_step(step - m, hs, h, m, grid_y, grid_f, hist_y, hist_f, MT_last, v, w, di)
         elif last:
             _apply(MT_last, v, w)
         else:
             _apply(MT, v, w)
-        # Quadrature of z^2 alongside, with the RK4 weights.
-        for k in range(nz):
-            z1 = w[o_z + k]
-            z2 = w[o_z + nz + k]
-            z3 = w[o_z + 2 * nz + k]
-            z4 = w[o_z + 3 * nz + k]
-            sq[k] += hs / 6.0 * (z1 * z1 + 2.0 * (z2 * z2 + z3 * z3) + z4 * z4)
-        for r in range(n):
-            if not (abs(w[r]) <= bound):
-                return k_out, t1, True
+        _add_squares(w, n + 4 * nd, hs, sq)
+        if not _inside(w, n, bound):
+            return k_out, t1, True
         if not last:
-            g = (step + 1) % (m + 2)
-            for r in range(nd):
-                grid_y[g, r] = w[dcols[r]]
-                grid_f[g, r] = w[o_f + r]
+            _store_dense(step, n, dcols, w, grid_y, grid_f)
         # Samples in [t0, t1] (all remaining ones on the final step), from f_n and f_{n+1} by the right-hand side.
-        if k_out < n_out and (out_t[k_out] <= t1 or step == total - 1):
-            for r in range(n):
-                a = B[r] * u0
-                b = B[r] * u1
-                for q in range(n):
-                    a += A0[r, q] * v[q]
-                    b += A0[r, q] * w[q]
-                for q in range(nd):
-                    a += A1c[r, q] * v[i_d + q]
-                    b += A1c[r, q] * v[i_d + 4 * nd + q]
-                fa[r] = a
-                fb[r] = b
-        while k_out < n_out and (out_t[k_out] <= t1 or step == total - 1):
+        final = step == total - 1
+        if k_out < n_out and (out_t[k_out] <= t1 or final):
+            _end_slopes(A0, A1c, B, u0, u1, v, w, fa, fb)
+        while k_out < n_out and (out_t[k_out] <= t1 or final):
             t = out_t[k_out]
             theta = min(max((t - t0) / hs, 0.0), 1.0)
-            a, b, c, d = _hermite_coeffs(hs, theta)
-            for r in range(n):
-                yi[r] = a * v[r] + b * fa[r] + c * w[r] + d * fb[r]
+            _hermite_state(hs, theta, v, fa, w, fb, yi)
             if m > 0:
                 _past_dense(step - m, theta * hs / h, h, m, grid_y, grid_f, hist_y, hist_f, di)
-            u = force * math.cos(omega * t)
-            for k in range(nz):
-                acc = gb[k] * u
-                for q in range(n):
-                    acc += Gy[k, q] * yi[q]
-                for q in range(nd):
-                    acc += Gd[k, q] * di[q]
-                out_z[k_out, k] = acc
-            for r in range(n):
-                out_y[k_out, r] = yi[r]
+            _write_sample(k_out, force * math.cos(omega * t), yi, di, Gy, Gd, gb, out_z, out_y)
             k_out += 1
         for r in range(n):
             v[r] = w[r]
@@ -384,14 +512,13 @@ def integrate(A0: np.ndarray, A1: np.ndarray, B: np.ndarray, tau: float, t_end: 
     A1c = np.ascontiguousarray(A1[:, dcols])
     MT = np.ascontiguousarray(step_matrix(A0, A1c, B, Cy, Cd, dcols, h).T)
     MT_last = np.ascontiguousarray(step_matrix(A0, A1c, B, Cy, Cd, dcols, h_last).T) if h_last > 0 else MT
-    out_z = np.zeros((out_t.size, Cy.shape[0]))
-    out_y = np.zeros((out_t.size, n))
+    samples = Samples(out_t, np.zeros((out_t.size, Cy.shape[0])), np.zeros((out_t.size, n)))
     sq = np.zeros(Cy.shape[0])
     bound = float(bound) if math.isfinite(bound) else np.finfo(np.float64).max
     count, t_reached, stopped = rk4_dde(
-        MT, MT_last, A0, A1c, B, Cy + Cd @ A0, np.ascontiguousarray(Cd @ A1c), Cd @ B, dcols, float(force),
-        float(omega), h, m, n_steps, h_last, y0, np.ascontiguousarray(hist_stage[:, :, dcols]),
-        np.ascontiguousarray(hist_y[:, dcols]), np.ascontiguousarray(hist_f[:, dcols]), out_t, bound, out_z, out_y, sq)
+        LinearDde(A0, A1c, B, dcols), Drive(float(force), float(omega)), StepGrid(h, m, n_steps, h_last, MT, MT_last),
+        HistoryGrid(y0, *(np.ascontiguousarray(a[..., dcols]) for a in (hist_stage, hist_y, hist_f))),
+        OutputMap(Cy + Cd @ A0, np.ascontiguousarray(Cd @ A1c), Cd @ B), samples, bound, sq)
     mean_square = sq / t_reached if t_reached > 0 else np.full_like(sq, np.nan)
-    return DdeSolution(out_t[:count].copy(), out_z[:count], out_y[:count], mean_square, float(t_reached),
+    return DdeSolution(out_t[:count].copy(), samples.z[:count], samples.y[:count], mean_square, float(t_reached),
                        bool(stopped), h, m)
