@@ -232,6 +232,70 @@ def head_steps(Ps, Qs, g, alpha, iv):
 
 
 @njit(cache=True)
+def _real_root_event(Ps, Qs, g, alpha, tau_max):
+    """``(tau, change)`` of the real root through ``s = -alpha`` (``w = 0``) up to ``tau_max``; change 0: none."""
+    p0, q0 = Ps[-1], Qs[-1]
+    if p0 != 0.0 and q0 != 0.0:
+        r0 = -p0 / (g * q0)
+        if r0 >= 1.0:
+            t = math.log(r0) / alpha
+            if t <= tau_max:
+                return t, _direction(Ps, Qs, g, 0.0, t, alpha)
+    return 0.0, 0
+
+
+@njit(cache=True)
+def _level_events(Ps, Qs, g, alpha, tau_max, w, w_new, r, arg, h_side, h_new, buf_t, buf_w, buf_c, n):
+    """Push the crossings where ``H`` passes a level ``2 pi k`` between ``w`` (``H = h_side``) and ``w_new``."""
+    k_a = math.floor(h_side / TWO_PI)
+    k_b = math.floor(h_new / TWO_PI)
+    for k in range(min(k_a, k_b) + 1, max(k_a, k_b) + 1):
+        level = TWO_PI * k
+        wc = _level_root(Ps, Qs, g, alpha, w, w_new, r, arg, level, h_side > level)
+        rc, _ = _ratio(Ps, Qs, g, wc)
+        tc = min(max(math.log(abs(rc)) / alpha, 0.0), tau_max)
+        ch = _direction(Ps, Qs, g, wc, tc, alpha)
+        if ch != 0 and wc > 0.0:
+            buf_t, buf_w, buf_c, n = _push(buf_t, buf_w, buf_c, n, tc, wc, 2 * ch)
+    return buf_t, buf_w, buf_c, n
+
+
+@njit(cache=True)
+def _trace(Ps, Qs, g, alpha, tau_max, wa, wb, steps, max_steps, buf_t, buf_w, buf_c, n):
+    """Follow ``H`` over ``[wa, wb]`` and push its level crossings; returns the buffers, their count and the
+    steps taken so far (-1 once they exceed ``max_steps``)."""
+    w = wa
+    r, dlog = _ratio(Ps, Qs, g, w)
+    arg = cmath.phase(r)
+    h_val = w * math.log(abs(r)) / alpha + arg
+    # H is odd in w: starting at w = 0 on the level 0 (R(0) > 0), its side is that of H'(0)
+    h_side = h_val
+    if w == 0.0 and h_val == 0.0:
+        h_side = 1e-300 if math.log(abs(r)) / alpha + dlog.imag > 0.0 else -1e-300
+    while w < wb:
+        steps += 1
+        if steps > max_steps:
+            return buf_t, buf_w, buf_c, n, -1
+        # the next sample: H changes by about STEP at most, the step halved until the rate at its end agrees
+        rate = abs(math.log(abs(r))) / alpha + (w / alpha + 1.0) * abs(dlog) + 1e-300
+        step = min(STEP / rate, wb - w)
+        while True:
+            w_new = w + step if step < wb - w else wb
+            r_new, dlog_new = _ratio(Ps, Qs, g, w_new)
+            rate_new = abs(math.log(abs(r_new))) / alpha + (w_new / alpha + 1.0) * abs(dlog_new)
+            if rate_new * step <= 2.0 * STEP or step < 1e-12 * (1.0 + w):
+                break
+            step *= 0.5
+        arg_new = arg + cmath.phase(r_new / r)
+        h_new = w_new * math.log(abs(r_new)) / alpha + arg_new
+        if math.floor(h_side / TWO_PI) != math.floor(h_new / TWO_PI):
+            buf_t, buf_w, buf_c, n = _level_events(Ps, Qs, g, alpha, tau_max, w, w_new, r, arg, h_side, h_new,
+                                                   buf_t, buf_w, buf_c, n)
+        w, r, dlog, arg, h_side = w_new, r_new, dlog_new, arg_new, h_new
+    return buf_t, buf_w, buf_c, n, steps
+
+
+@njit(cache=True)
 def head_events(Ps, Qs, g, alpha, tau_max, iv, max_steps):
     """Crossing events ``(tau, w, change)`` with ``w`` in the intervals ``iv`` (``head_intervals``), by delay.
 
@@ -245,55 +309,14 @@ def head_events(Ps, Qs, g, alpha, tau_max, iv, max_steps):
     steps = 0
     if g == 0.0 or tau_max <= 0.0:
         return buf_t[:0], buf_w[:0], buf_c[:0], steps
-    # real root through s = -alpha
-    p0, q0 = Ps[-1], Qs[-1]
-    if p0 != 0.0 and q0 != 0.0:
-        r0 = -p0 / (g * q0)
-        if r0 >= 1.0:
-            t = math.log(r0) / alpha
-            if t <= tau_max:
-                ch = _direction(Ps, Qs, g, 0.0, t, alpha)
-                if ch != 0:
-                    buf_t, buf_w, buf_c, n = _push(buf_t, buf_w, buf_c, n, t, 0.0, ch)
+    t, ch = _real_root_event(Ps, Qs, g, alpha, tau_max)
+    if ch != 0:
+        buf_t, buf_w, buf_c, n = _push(buf_t, buf_w, buf_c, n, t, 0.0, ch)
     for i in range(iv.shape[0]):
-        wa, wb = iv[i, 0], iv[i, 1]
-        w = wa
-        r, dlog = _ratio(Ps, Qs, g, w)
-        arg = cmath.phase(r)
-        h_val = w * math.log(abs(r)) / alpha + arg
-        # H is odd in w: starting at w = 0 on the level 0 (R(0) > 0), its side is that of H'(0)
-        h_side = h_val
-        if w == 0.0 and h_val == 0.0:
-            h_side = 1e-300 if math.log(abs(r)) / alpha + dlog.imag > 0.0 else -1e-300
-        while w < wb:
-            steps += 1
-            if steps > max_steps:
-                return buf_t[:0], buf_w[:0], buf_c[:0], -1
-            rate = abs(math.log(abs(r))) / alpha + (w / alpha + 1.0) * abs(dlog) + 1e-300
-            step = min(STEP / rate, wb - w)
-            while True:
-                w_new = w + step if step < wb - w else wb
-                r_new, dlog_new = _ratio(Ps, Qs, g, w_new)
-                rate_new = abs(math.log(abs(r_new))) / alpha + (w_new / alpha + 1.0) * abs(dlog_new)
-                if rate_new * step <= 2.0 * STEP or step < 1e-12 * (1.0 + w):
-                    break
-                step *= 0.5
-            arg_new = arg + cmath.phase(r_new / r)
-            h_new = w_new * math.log(abs(r_new)) / alpha + arg_new
-            k_a = math.floor(h_side / TWO_PI)
-            k_b = math.floor(h_new / TWO_PI)
-            if k_b != k_a:
-                lo_k = min(k_a, k_b) + 1
-                hi_k = max(k_a, k_b)
-                for k in range(lo_k, hi_k + 1):
-                    level = TWO_PI * k
-                    wc = _level_root(Ps, Qs, g, alpha, w, w_new, r, arg, level, h_side > level)
-                    rc, _ = _ratio(Ps, Qs, g, wc)
-                    tc = min(max(math.log(abs(rc)) / alpha, 0.0), tau_max)
-                    ch = _direction(Ps, Qs, g, wc, tc, alpha)
-                    if ch != 0 and wc > 0.0:
-                        buf_t, buf_w, buf_c, n = _push(buf_t, buf_w, buf_c, n, tc, wc, 2 * ch)
-            w, r, dlog, arg, h_side = w_new, r_new, dlog_new, arg_new, h_new
+        buf_t, buf_w, buf_c, n, steps = _trace(Ps, Qs, g, alpha, tau_max, iv[i, 0], iv[i, 1], steps, max_steps,
+                                               buf_t, buf_w, buf_c, n)
+        if steps < 0:
+            return buf_t[:0], buf_w[:0], buf_c[:0], -1
     order = np.argsort(buf_t[:n], kind="mergesort")
     return buf_t[:n][order], buf_w[:n][order], buf_c[:n][order], steps
 
