@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from halfcar_sym.core.loader import Model
 from halfcar_sym.stability.chart import ChartResult
 from halfcar_sym.stability.crossing import crossing_curves
 
@@ -24,7 +25,7 @@ def _uniform(x: np.ndarray) -> bool:
     return bool(np.all(d > 0) and np.ptp(d) <= 1e-9 * abs(d.mean()))
 
 
-def real_root_gain(model, p: np.ndarray, margin: float, delays: np.ndarray) -> np.ndarray | None:
+def real_root_gain(model: Model, p: np.ndarray, margin: float, delays: np.ndarray) -> np.ndarray | None:
     """Gain (model's unit) at which ``s = -margin`` is a root, for each delay in s; ``None`` if ``Q(-margin) = 0``.
 
     ``P(-A) + g e^(A tau) Q(-A) = 0`` gives ``g = -e^(-A tau) P(-A) / Q(-A)``: for ``A = 0`` the
@@ -37,7 +38,8 @@ def real_root_gain(model, p: np.ndarray, margin: float, delays: np.ndarray) -> n
     return -float(np.polyval(P, -margin)) / q * np.exp(-margin * np.asarray(delays, dtype=float))
 
 
-def _draw_real_root_boundary(ax, model, p, margin: float, t_lo: float, t_hi: float, window, unit: str) -> None:
+def _draw_real_root_boundary(ax, model: Model, p: np.ndarray, margin: float, t_lo: float, t_hi: float, window,
+                             unit: str) -> None:
     """The curve where a real root sits on ``Re s = -margin``, labelled with what it is."""
     ts = np.linspace(t_lo, t_hi, 201)
     g = real_root_gain(model, p, margin, ts)
@@ -52,12 +54,62 @@ def _draw_real_root_boundary(ax, model, p, margin: float, t_lo: float, t_hi: flo
     ax.plot(g, ts, color="tab:red", linewidth=1.2, label=label)
 
 
-def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float, float] | None = None):
+def _shade_stable(ax, result: ChartResult) -> None:
+    """The stable cells, shaded (an image on a uniform grid, a mesh otherwise), with their legend entry."""
+    from matplotlib.colors import ListedColormap
+
+    g, t = result.gains, result.delays
+    order_t = np.argsort(t)
+    stable = (result.counts[:, order_t] == 0).T.astype(float)
+    shade = "#a6dba0"
+    mask = np.where(stable > 0, 1.0, np.nan)
+    cmap = ListedColormap([shade])
+    ts = t[order_t]
+    if _uniform(g) and _uniform(ts):
+        dg = (g.max() - g.min()) / (g.size - 1)
+        dt = (ts[-1] - ts[0]) / (ts.size - 1)
+        extent = (float(g.min()) - dg / 2, float(g.max()) + dg / 2, float(ts[0]) - dt / 2, float(ts[-1]) + dt / 2)
+        ax.imshow(mask, origin="lower", extent=extent, aspect="auto", cmap=cmap, vmin=0, vmax=1, interpolation="none")
+    else:
+        ax.pcolormesh(g, ts, mask, cmap=cmap, vmin=0.0, vmax=1.0, shading="nearest", rasterized=True)
+    line = f"-{result.margin:g} 1/s" if result.margin else "0"
+    ax.plot([], [], color=shade, linewidth=8, label=f"stable: every root has Re s < {line}")
+
+
+def _draw_crossing_curves(ax, model: Model, p: np.ndarray, result: ChartResult, unit: str) -> None:
+    """Margin 0: the crossing curves ``T_k(w)`` on both gain branches inside the window, and the
+    delay-independent bound."""
+    g_lo, g_hi = float(result.gains.min()), float(result.gains.max())
+    t_lo, t_hi = float(result.delays.min()), float(result.delays.max())
+    top = max(abs(g_lo), abs(g_hi)) * 1.02
+    w = np.geomspace(1e-3, 1e4, 40001)
+    gain_only = crossing_curves(model, p, w, n_k=1).gain
+    w_top = float(w[gain_only <= top].max()) if np.any(gain_only <= top) else 0.0
+    n_k = min(int(np.ceil(t_hi * w_top / (2 * np.pi))) + 1, 400)
+    curves = crossing_curves(model, p, w, n_k=n_k)
+    keep = curves.gain <= top
+    labelled = False
+    for sign, branch in ((1.0, curves.delay_positive), (-1.0, curves.delay_negative)):
+        for k in range(branch.shape[0]):
+            tk = np.where(keep & (branch[k] >= t_lo) & (branch[k] <= t_hi), branch[k], np.nan)
+            if np.all(np.isnan(tk)):
+                continue
+            xs, ys = _curve_segments(sign * curves.gain, tk)
+            ax.plot(xs, ys, color="black", linewidth=0.8, label=None if labelled else "crossing curves T_k(w)")
+            labelled = True
+    if result.delay_independent_gain is not None:
+        gd = result.delay_independent_gain
+        for x in (-gd, gd):
+            if g_lo <= x <= g_hi:
+                ax.axvline(x, color="tab:blue", linestyle=":", linewidth=1.0)
+        ax.plot([], [], color="tab:blue", linestyle=":", label=f"|g| = {gd:.4g} {unit} (delay-independent bound)")
+
+
+def chart_figure(model: Model, p: np.ndarray, result: ChartResult, optimum: tuple[float, float] | None = None):
     """Figure of ``result``: shaded stable region, crossing curves (margin 0) or crossing points, boundaries."""
     import matplotlib
 
     matplotlib.use("Agg")
-    from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
 
     from halfcar_sym.plotting.layout import fit_text, legend_outside
@@ -67,44 +119,9 @@ def chart_figure(model, p: np.ndarray, result: ChartResult, optimum: tuple[float
     g_lo, g_hi, t_lo, t_hi = float(g.min()), float(g.max()), float(t.min()), float(t.max())
     fig = Figure(figsize=(8.0, 6.2), layout="constrained")
     ax = fig.add_subplot()
-    order_t = np.argsort(t)
-    stable = (result.counts[:, order_t] == 0).T.astype(float)
-    shade = "#a6dba0"
-    mask = np.where(stable > 0, 1.0, np.nan)
-    cmap = ListedColormap([shade])
-    ts = t[order_t]
-    if _uniform(g) and _uniform(ts):
-        dg = (g_hi - g_lo) / (g.size - 1)
-        dt = (t_hi - t_lo) / (ts.size - 1)
-        extent = (g_lo - dg / 2, g_hi + dg / 2, t_lo - dt / 2, t_hi + dt / 2)
-        ax.imshow(mask, origin="lower", extent=extent, aspect="auto", cmap=cmap, vmin=0, vmax=1, interpolation="none")
-    else:
-        ax.pcolormesh(g, ts, mask, cmap=cmap, vmin=0.0, vmax=1.0, shading="nearest", rasterized=True)
-    line = f"-{result.margin:g} 1/s" if result.margin else "0"
-    ax.plot([], [], color=shade, linewidth=8, label=f"stable: every root has Re s < {line}")
+    _shade_stable(ax, result)
     if result.margin == 0.0:
-        top = max(abs(g_lo), abs(g_hi)) * 1.02
-        w = np.geomspace(1e-3, 1e4, 40001)
-        gain_only = crossing_curves(model, p, w, n_k=1).gain
-        w_top = float(w[gain_only <= top].max()) if np.any(gain_only <= top) else 0.0
-        n_k = min(int(np.ceil(t_hi * w_top / (2 * np.pi))) + 1, 400)
-        curves = crossing_curves(model, p, w, n_k=n_k)
-        keep = curves.gain <= top
-        labelled = False
-        for sign, branch in ((1.0, curves.delay_positive), (-1.0, curves.delay_negative)):
-            for k in range(branch.shape[0]):
-                tk = np.where(keep & (branch[k] >= t_lo) & (branch[k] <= t_hi), branch[k], np.nan)
-                if np.all(np.isnan(tk)):
-                    continue
-                xs, ys = _curve_segments(sign * curves.gain, tk)
-                ax.plot(xs, ys, color="black", linewidth=0.8, label=None if labelled else "crossing curves T_k(w)")
-                labelled = True
-        if result.delay_independent_gain is not None:
-            gd = result.delay_independent_gain
-            for x in (-gd, gd):
-                if g_lo <= x <= g_hi:
-                    ax.axvline(x, color="tab:blue", linestyle=":", linewidth=1.0)
-            ax.plot([], [], color="tab:blue", linestyle=":", label=f"|g| = {gd:.4g} {unit} (delay-independent bound)")
+        _draw_crossing_curves(ax, model, p, result, unit)
     else:
         ev_g = np.repeat(g, np.diff(result.event_start))
         ax.plot(ev_g, result.event_delay, ".", color="black", markersize=1.5,

@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 
 from halfcar_sym.stability import roots
-from halfcar_sym.stability.crossing import TWO_PI, column_crossings, count_at, crossing_polynomials
+from halfcar_sym.stability.crossing import TWO_PI, count_at, crossing_polynomials, crossing_table
 from halfcar_sym.stability.polynomials import horner_complex, linear_combination, shift
 
 #: First delay step of the continuation from ``tau = 0``, as a fraction of ``tau``.
@@ -258,9 +258,7 @@ def _from_crossings(P, Q, g, tau, found, k):
     up to the first one past ``tau`` (roots that came in from the left as the delay grew), followed to ``tau``.
     """
     pp, qq = crossing_polynomials(P, Q)
-    n = pp.shape[0]
-    omega, theta, change = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64)
-    m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
+    omega, theta, change, m = crossing_table(P, Q, pp, qq, g)
     for i in range(m):
         j = 0
         while True:

@@ -31,14 +31,17 @@ import numpy as np
 from numba import njit
 
 from halfcar_sym.core import limits
-from halfcar_sym.core.errors import InputError, ModelError, SizeLimitError
+from halfcar_sym.core.errors import InputError, SizeLimitError
+from halfcar_sym.core.loader import Model
 from halfcar_sym.stability.crossing import (
     TWO_PI,
     branch_events,
+    characteristic_polynomials,
     check_gain_range,
     column_crossings,
     count_at,
     crossing_polynomials,
+    crossing_table,
     crossings_before,
     crossings_up_to,
     decisive_events,
@@ -53,6 +56,7 @@ from halfcar_sym.stability.margin import (
     head_events,
     head_intervals,
     head_steps,
+    keep_interval,
     margin_count_at,
     margin_intervals,
     shifted,
@@ -69,13 +73,6 @@ BLOCK = 64
 #: a backstop for a pathological column; the estimate itself is what the limits check.
 TRACE_FACTOR = 100.0
 TRACE_SLACK = 1_000_000
-
-
-def _pq(model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    P, Q = model.kernels.char_coeffs(p)
-    if Q.shape[0] >= P.shape[0]:
-        raise ModelError(f"model {model.name}: deg Q >= deg P is a neutral delay equation, not handled here")
-    return P, Q
 
 
 def _check(g: float, tau: float, margin: float) -> None:
@@ -134,10 +131,10 @@ def _trace_too_long(g: float, margin: float, budget: int) -> SizeLimitError:
     )
 
 
-def unstable_count(model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> int:
+def unstable_count(model: Model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> int:
     """Number of characteristic roots with ``Re s >= -margin`` at gain ``g``, delay ``tau`` (s), by D-subdivision."""
     _check(g, tau, margin)
-    P, Q = _pq(model, p)
+    P, Q = characteristic_polynomials(model, p)
     check_gain_range(P, Q, g)
     if margin == 0.0:
         return int(count_at(P, Q, float(g), float(tau)))
@@ -150,7 +147,7 @@ def unstable_count(model, p: np.ndarray, g: float, tau: float, margin: float = 0
     return count
 
 
-def is_stable(model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> bool:
+def is_stable(model: Model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> bool:
     """Whether every characteristic root has ``Re s < -margin`` (margin in 1/s)."""
     return unstable_count(model, p, g, tau, margin) == 0
 
@@ -171,11 +168,7 @@ def _intervals(n0, taus, changes, lo, hi):
     while True:
         end = taus[i] if i < n else math.inf
         if count == 0:
-            a, b = max(start, lo), min(end, hi)
-            if a < b or (a == b and lo == hi):
-                out[n_out, 0] = a
-                out[n_out, 1] = b
-                n_out += 1
+            n_out = keep_interval(out, n_out, start, end, lo, hi)
         if end >= hi:
             break
         while i < n and taus[i] == end:
@@ -218,11 +211,11 @@ def _margin_column_intervals(P, Q, g, alpha, lo, hi, w_top, max_steps):
 
 
 def stable_delay_intervals(
-    model, p: np.ndarray, g: float, tau_max: float, margin: float = 0.0
+    model: Model, p: np.ndarray, g: float, tau_max: float, margin: float = 0.0
 ) -> list[tuple[float, float]]:
     """Delay intervals in ``[0, tau_max]`` (s) on which every root has ``Re s < -margin``; exact crossing ends."""
     _check(g, tau_max, margin)
-    P, Q = _pq(model, p)
+    P, Q = characteristic_polynomials(model, p)
     check_gain_range(P, Q, g)
     if margin == 0.0:
         pp, qq = crossing_polynomials(P, Q)
@@ -303,11 +296,7 @@ def _axis_column(P, Q, pp, qq, g, delays, counts_row, rows, n_rows):
     A frequency's closed forms are evaluated again only at a cell that reached its next
     crossing delay (or sat on one), so a cell costs a comparison per frequency.
     """
-    n = pp.shape[0]
-    omega = np.empty(n)
-    theta = np.empty(n)
-    change = np.empty(n, dtype=np.int64)
-    m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
+    omega, theta, change, m = crossing_table(P, Q, pp, qq, g)
     n0 = routh_count(linear_combination(P, Q, g))
     done = np.zeros(m)  # crossings with delay <= the current grid delay
     passed = np.zeros(m)  # crossings the count has passed there (a stabilising one only after it)
@@ -522,8 +511,73 @@ def _check_grid(gains: np.ndarray, delays: np.ndarray, margin: float) -> None:
     limits.chart_cells(gains.size, delays.size, f"a {gains.size} x {delays.size} chart")
 
 
+@dataclass
+class _Columns:
+    """What the column blocks fill, delays ascending: counts, ``tau = 0`` counts, crossings per column, and the
+    crossing rows and stable intervals (buffers that grow, ``n_rows`` and ``n_ivs`` of them used)."""
+
+    counts: np.ndarray
+    n0: np.ndarray
+    totals: np.ndarray
+    starts: np.ndarray
+    iv_starts: np.ndarray
+    rows: np.ndarray
+    ivs: np.ndarray
+    n_rows: int = 0
+    n_ivs: int = 0
+
+    @classmethod
+    def empty(cls, n_g: int, n_d: int) -> _Columns:
+        return cls(np.zeros((n_g, n_d), dtype=np.int64), np.zeros(n_g, dtype=np.int64), np.zeros(n_g),
+                   np.zeros(n_g + 1, dtype=np.int64), np.zeros(n_g + 1, dtype=np.int64), np.empty((4 * n_g + 16, 4)),
+                   np.empty((2 * n_g + 16, 2)))
+
+
+def _request(n_g: int, n_d: int, hi: float, margin: float) -> str:
+    return f"a {n_g} x {n_d} chart up to delay {hi:g} s" + (f" with margin {margin:g} 1/s" if margin else "")
+
+
+def _axis_columns(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, delays: np.ndarray, out: _Columns,
+                  progress: Callable[[int], None] | None) -> None:
+    """Margin 0: check the work against the limits, then fill ``out`` block by block (delays ascending)."""
+    n_g, n_d = gains.size, delays.size
+    row_est, needed = _plan_axis(P, Q, gains, float(delays[0]), float(delays[-1]), n_d)
+    limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * needed.sum() + n_g), 0.0,
+                      _request(n_g, n_d, float(delays[-1]), 0.0))
+    for a in range(0, n_g, BLOCK):
+        b = min(a + BLOCK, n_g)
+        out.rows, out.n_rows, out.ivs, out.n_ivs = _axis_block(
+            P, Q, gains[a:b], delays, out.counts[a:b], out.n0[a:b], out.totals[a:b], out.starts[a : b + 1],
+            out.rows, out.n_rows, out.iv_starts[a : b + 1], out.ivs, out.n_ivs,
+        )
+        if progress is not None:
+            progress(b)
+
+
+def _margin_columns(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, delays: np.ndarray, margin: float,
+                    out: _Columns, progress: Callable[[int], None] | None) -> None:
+    """Margin > 0: plan the traces, check the work against the limits, then fill ``out`` block by block."""
+    n_g, n_d = gains.size, delays.size
+    w_top, head, n_head, steps, tail_total = _margin_plan(P, Q, gains, margin, float(delays[-1]))
+    row_est = np.minimum(steps + tail_total, 3.0 * n_d + 1.0)
+    limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * np.minimum(steps, n_d).sum() + n_g),
+                      float(steps.sum()), _request(n_g, n_d, float(delays[-1]), margin))
+    budgets = np.array([_budget(s) for s in steps], dtype=np.int64)
+    for a in range(0, n_g, BLOCK):
+        b = min(a + BLOCK, n_g)
+        bad, out.rows, out.n_rows, out.ivs, out.n_ivs = _margin_block(
+            P, Q, gains[a:b], delays, margin, w_top, head[a:b], n_head[a:b], budgets[a:b],
+            out.counts[a:b], out.n0[a:b], out.totals[a:b], out.starts[a : b + 1], out.rows, out.n_rows,
+            out.iv_starts[a : b + 1], out.ivs, out.n_ivs,
+        )
+        if bad >= 0:
+            raise _trace_too_long(float(gains[a + bad]), margin, int(budgets[a + bad]))
+        if progress is not None:
+            progress(b)
+
+
 def chart(
-    model,
+    model: Model,
     p: np.ndarray,
     gains: np.ndarray,
     delays: np.ndarray,
@@ -540,75 +594,32 @@ def chart(
     delays = np.ascontiguousarray(delays, dtype=np.float64)
     margin = float(margin)
     _check_grid(gains, delays, margin)
-    P, Q = _pq(model, p)
+    P, Q = characteristic_polynomials(model, p)
     if gains.size:
         check_gain_range(P, Q, float(np.max(np.abs(gains))))
     order = np.argsort(delays, kind="mergesort")
     sorted_delays = np.ascontiguousarray(delays[order])
-    n_g, n_d = gains.size, delays.size
-    counts_sorted = np.zeros((n_g, n_d), dtype=np.int64)
-    n0 = np.zeros(n_g, dtype=np.int64)
-    totals = np.zeros(n_g)
-    starts = np.zeros(n_g + 1, dtype=np.int64)
-    iv_starts = np.zeros(n_g + 1, dtype=np.int64)
-    rows = np.empty((4 * n_g + 16, 4))
-    ivs = np.empty((2 * n_g + 16, 2))
-    n_rows = n_ivs = 0
-    if n_d and n_g:
-        lo, hi = float(sorted_delays[0]), float(sorted_delays[-1])
-        request = f"a {n_g} x {n_d} chart up to delay {hi:g} s" + (f" with margin {margin:g} 1/s" if margin else "")
-        if margin == 0.0:
-            row_est, needed = _plan_axis(P, Q, gains, lo, hi, n_d)
-            limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * needed.sum() + n_g), 0.0, request)
-        else:
-            w_top, head, n_head, steps, tail_total = _margin_plan(P, Q, gains, margin, hi)
-            row_est = np.minimum(steps + tail_total, 3.0 * n_d + 1.0)
-            limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * np.minimum(steps, n_d).sum() + n_g),
-                              float(steps.sum()), request)
-            budgets = np.array([_budget(s) for s in steps], dtype=np.int64)
-        for a in range(0, n_g, BLOCK):
-            b = min(a + BLOCK, n_g)
-            if margin == 0.0:
-                rows, n_rows, ivs, n_ivs = _axis_block(
-                    P, Q, gains[a:b], sorted_delays, counts_sorted[a:b], n0[a:b], totals[a:b], starts[a : b + 1],
-                    rows, n_rows, iv_starts[a : b + 1], ivs, n_ivs,
-                )
-            else:
-                bad, rows, n_rows, ivs, n_ivs = _margin_block(
-                    P, Q, gains[a:b], sorted_delays, margin, w_top, head[a:b], n_head[a:b], budgets[a:b],
-                    counts_sorted[a:b], n0[a:b], totals[a:b], starts[a : b + 1], rows, n_rows,
-                    iv_starts[a : b + 1], ivs, n_ivs,
-                )
-                if bad >= 0:
-                    raise _trace_too_long(float(gains[a + bad]), margin, int(budgets[a + bad]))
-            if progress is not None:
-                progress(b)
-    if np.all(order == np.arange(n_d)):
-        counts = counts_sorted
+    out = _Columns.empty(gains.size, delays.size)
+    if delays.size and gains.size and margin == 0.0:
+        _axis_columns(P, Q, gains, sorted_delays, out, progress)
+    elif delays.size and gains.size:
+        _margin_columns(P, Q, gains, sorted_delays, margin, out, progress)
+    if np.all(order == np.arange(delays.size)):
+        counts = out.counts
     else:
-        counts = np.empty_like(counts_sorted)
-        counts[:, order] = counts_sorted
+        counts = np.empty_like(out.counts)
+        counts[:, order] = out.counts
     if margin == 0.0:
         di_gain, di_freq = (float(v) for v in delay_independent_bound(P, Q))
     else:
         di_gain = di_freq = None
+    rows, ivs = out.rows[: out.n_rows], out.ivs[: out.n_ivs]
     return ChartResult(
-        gains=gains,
-        delays=delays,
-        counts=counts,
-        margin=margin,
-        count_at_zero=n0,
-        event_start=starts,
-        event_delay=rows[:n_rows, 0].copy(),
-        event_frequency=rows[:n_rows, 1].copy(),
-        event_change=rows[:n_rows, 2].astype(np.int64),
-        event_count=rows[:n_rows, 3].astype(np.int64),
-        events_total=totals.astype(np.int64),
-        interval_start=iv_starts,
-        interval_lo=ivs[:n_ivs, 0].copy(),
-        interval_hi=ivs[:n_ivs, 1].copy(),
-        delay_independent_gain=di_gain,
-        delay_independent_frequency=di_freq,
+        gains=gains, delays=delays, counts=counts, margin=margin, count_at_zero=out.n0, event_start=out.starts,
+        event_delay=rows[:, 0].copy(), event_frequency=rows[:, 1].copy(), event_change=rows[:, 2].astype(np.int64),
+        event_count=rows[:, 3].astype(np.int64), events_total=out.totals.astype(np.int64),
+        interval_start=out.iv_starts, interval_lo=ivs[:, 0].copy(), interval_hi=ivs[:, 1].copy(),
+        delay_independent_gain=di_gain, delay_independent_frequency=di_freq,
     )
 
 

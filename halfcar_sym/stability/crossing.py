@@ -24,9 +24,11 @@ import numpy as np
 from numba import njit
 
 from halfcar_sym.core.errors import InputError, ModelError
+from halfcar_sym.core.loader import Model
 from halfcar_sym.stability.polynomials import (
     derivative,
     horner,
+    horner_abs,
     horner_complex,
     linear_combination,
     real_roots,
@@ -51,14 +53,6 @@ def crossing_polynomials(P, Q):
 
 
 @njit(cache=True)
-def _abs_terms(c, w):
-    acc = 0.0
-    for k in range(c.shape[0]):
-        acc = acc * w + abs(c[k])
-    return acc
-
-
-@njit(cache=True)
 def column_crossings(P, Q, pp, qq, g, omega, theta, change):
     """Crossing frequencies of gain ``g``: fills ``omega``, ``theta`` (in ``(0, 2 pi]``) and ``change`` (+-2 or 0).
 
@@ -79,7 +73,7 @@ def column_crossings(P, Q, pp, qq, g, omega, theta, change):
         w = math.sqrt(z)
         pv, _ = horner_complex(P, 1j * w)
         qv, _ = horner_complex(Q, 1j * w)
-        if abs(qv) <= COMMON_ROOT * _abs_terms(Q, w) and abs(pv) <= COMMON_ROOT * _abs_terms(P, w):
+        if abs(qv) <= COMMON_ROOT * horner_abs(Q, w) and abs(pv) <= COMMON_ROOT * horner_abs(P, w):
             continue  # i w is a root for every g and tau: not a crossing
         r = -pv / (g * qv)
         th = -cmath.phase(r)
@@ -96,6 +90,27 @@ def column_crossings(P, Q, pp, qq, g, omega, theta, change):
         change[count] = ch
         count += 1
     return count
+
+
+@njit(cache=True)
+def crossing_table(P, Q, pp, qq, g):
+    """``(omega, theta, change, m)``: ``column_crossings`` of gain ``g`` into fresh arrays, ``m`` rows used."""
+    n = pp.shape[0]
+    omega = np.empty(n)
+    theta = np.empty(n)
+    change = np.empty(n, dtype=np.int64)
+    m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
+    return omega, theta, change, m
+
+
+@njit(cache=True)
+def _passed(omega, theta, change, m, tau):
+    """The count's change from ``tau = 0`` to ``tau`` over ``m`` crossing frequencies (``crossings_before``)."""
+    total = 0
+    for j in range(m):
+        if change[j] != 0:
+            total += change[j] * crossings_before(omega[j], theta[j], change[j], tau)
+    return total
 
 
 @njit(cache=True)
@@ -154,11 +169,7 @@ def interval_horizon(n0, omega, theta, change, m):
 @njit(cache=True)
 def decisive_events(P, Q, pp, qq, g, tau_max):
     """``column_events_pq`` up to ``min(tau_max, interval_horizon)``: every crossing the stable intervals need."""
-    n = pp.shape[0]
-    omega = np.empty(n)
-    theta = np.empty(n)
-    change = np.empty(n, dtype=np.int64)
-    m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
+    omega, theta, change, m = crossing_table(P, Q, pp, qq, g)
     n0 = routh_count(linear_combination(P, Q, g))
     top = min(tau_max, interval_horizon(n0, omega, theta, change, m))
     taus, ws, chs = branch_events(omega, theta, change, m, top)
@@ -172,16 +183,8 @@ def count_at(P, Q, g, tau):
     if tau == 0.0 or g == 0.0:
         return n0
     pp, qq = crossing_polynomials(P, Q)
-    n = pp.shape[0]
-    omega = np.empty(n)
-    theta = np.empty(n)
-    change = np.empty(n, dtype=np.int64)
-    m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
-    total = n0
-    for j in range(m):
-        if change[j] != 0:
-            total += change[j] * crossings_before(omega[j], theta[j], change[j], tau)
-    return total
+    omega, theta, change, m = crossing_table(P, Q, pp, qq, g)
+    return n0 + _passed(omega, theta, change, m, tau)
 
 
 @njit(cache=True)
@@ -195,11 +198,7 @@ def column_events(P, Q, g, tau_max):
 def column_events_pq(P, Q, pp, qq, g, tau_max):
     """``column_events`` with the crossing polynomials ``pp``, ``qq`` given."""
     n0 = routh_count(linear_combination(P, Q, g))
-    n = pp.shape[0]
-    omega = np.empty(n)
-    theta = np.empty(n)
-    change = np.empty(n, dtype=np.int64)
-    m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
+    omega, theta, change, m = crossing_table(P, Q, pp, qq, g)
     taus, ws, chs = branch_events(omega, theta, change, m, tau_max)
     return n0, taus, ws, chs
 
@@ -212,16 +211,8 @@ def count_and_events(P, Q, g, tau, tau_max):
     """
     n0 = routh_count(linear_combination(P, Q, g))
     pp, qq = crossing_polynomials(P, Q)
-    n = pp.shape[0]
-    omega = np.empty(n)
-    theta = np.empty(n)
-    change = np.empty(n, dtype=np.int64)
-    m = column_crossings(P, Q, pp, qq, g, omega, theta, change)
-    total = n0
-    if tau != 0.0 and g != 0.0:
-        for j in range(m):
-            if change[j] != 0:
-                total += change[j] * crossings_before(omega[j], theta[j], change[j], tau)
+    omega, theta, change, m = crossing_table(P, Q, pp, qq, g)
+    total = n0 + _passed(omega, theta, change, m, tau) if tau != 0.0 and g != 0.0 else n0
     taus, ws, chs = branch_events(omega, theta, change, m, tau_max)
     return total, n0, taus, ws, chs
 
@@ -310,45 +301,44 @@ def check_gain_range(P: np.ndarray, Q: np.ndarray, gain: float) -> None:
         raise InputError(f"gain {gain:g}: the crossing polynomial |P|^2 - g^2 |Q|^2 overflows float64 at this gain")
 
 
-def _pq(model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def characteristic_polynomials(model: Model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, Q)`` of ``P(s) + g e^{-s tau} Q(s)`` (highest degree first); ``ModelError`` unless ``deg Q < deg P``."""
     P, Q = model.kernels.char_coeffs(p)
     if Q.shape[0] >= P.shape[0]:
         raise ModelError(f"model {model.name}: deg Q >= deg P is a neutral delay equation, not handled here")
     return P, Q
 
 
-def crossings(model, p: np.ndarray, g: float) -> list[Crossing]:
+def crossings(model: Model, p: np.ndarray, g: float) -> list[Crossing]:
     """The crossing frequencies of gain ``g`` with their phases and directions."""
-    P, Q = _pq(model, p)
+    P, Q = characteristic_polynomials(model, p)
     check_gain_range(P, Q, g)
     pp, qq = crossing_polynomials(P, Q)
-    n = pp.shape[0]
-    omega, theta, change = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64)
-    m = column_crossings(P, Q, pp, qq, float(g), omega, theta, change)
+    omega, theta, change, m = crossing_table(P, Q, pp, qq, float(g))
     return [Crossing(float(omega[j]), float(theta[j]), int(change[j])) for j in range(m)]
 
 
-def crossing_direction(model, p: np.ndarray, g: float, omega: float, tau: float) -> float:
+def crossing_direction(model: Model, p: np.ndarray, g: float, omega: float, tau: float) -> float:
     """``Re(ds/dtau)`` at the root ``s = i omega`` for delay ``tau``, from the determinant kernel (1/s^2)."""
     s = 1j * omega
     d, dd = model.kernels.char_det_ds(s, g, tau, p)
-    _, Q = _pq(model, p)
+    _, Q = characteristic_polynomials(model, p)
     qv = np.polyval(Q, s)
     return float((s * g * np.exp(-s * tau) * qv / dd).real)
 
 
-def static_boundary(model, p: np.ndarray) -> float:
+def static_boundary(model: Model, p: np.ndarray) -> float:
     """The gain ``-P(0)/Q(0)`` at which ``s = 0`` is a root for every delay (``inf`` if ``Q(0) = 0``)."""
-    P, Q = _pq(model, p)
+    P, Q = characteristic_polynomials(model, p)
     return -float(P[-1]) / float(Q[-1]) if Q[-1] != 0 else math.inf
 
 
-def delay_independent_gain(model, p: np.ndarray) -> tuple[float, float]:
+def delay_independent_gain(model: Model, p: np.ndarray) -> tuple[float, float]:
     """``(min over w > 0 of |P(i w)/Q(i w)|, w at the minimum)``: no crossing for ``|g|`` below it.
 
     The frequency is 0 when the infimum is the limit ``w -> 0`` (``|P(0)/Q(0)|``).
     """
-    P, Q = _pq(model, p)
+    P, Q = characteristic_polynomials(model, p)
     value, w = delay_independent_bound(P, Q)
     return float(value), float(w)
 
@@ -363,9 +353,9 @@ class CrossingCurves:
     delay_negative: np.ndarray  # (n_k, n_w) T_k(w) on the branch g = -G(w), s
 
 
-def crossing_curves(model, p: np.ndarray, omega: np.ndarray, n_k: int = 4) -> CrossingCurves:
+def crossing_curves(model: Model, p: np.ndarray, omega: np.ndarray, n_k: int = 4) -> CrossingCurves:
     """``G(w)`` and ``T_k(w)``, ``k = 0..n_k-1``, on both gain branches, at frequencies ``omega`` (rad/s, > 0)."""
-    P, Q = _pq(model, p)
+    P, Q = characteristic_polynomials(model, p)
     w = np.asarray(omega, dtype=float)
     pv = np.polyval(P, 1j * w)
     qv = np.polyval(Q, 1j * w)
@@ -378,7 +368,7 @@ def crossing_curves(model, p: np.ndarray, omega: np.ndarray, n_k: int = 4) -> Cr
     return CrossingCurves(w, gain, out[0], out[1])
 
 
-def tau_zero_count(model, p: np.ndarray, g: float) -> int:
+def tau_zero_count(model: Model, p: np.ndarray, g: float) -> int:
     """Roots of ``P + g Q`` (``tau = 0``) with ``Re s >= 0``, by the Routh array."""
-    P, Q = _pq(model, p)
+    P, Q = characteristic_polynomials(model, p)
     return int(routh_count(linear_combination(P, Q, float(g))))

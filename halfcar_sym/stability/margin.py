@@ -458,6 +458,18 @@ def count_from_events(n0, taus, changes, tau):
 
 
 @njit(cache=True)
+def keep_interval(out, n_out, start, end, lo, hi):
+    """Write ``[start, end]`` clipped to the window ``[lo, hi]`` as row ``n_out`` of ``out`` if anything of it is
+    left (a point only for a one-point window); returns the rows used."""
+    a, b = max(start, lo), min(end, hi)
+    if a < b or (a == b and lo == hi):
+        out[n_out, 0] = a
+        out[n_out, 1] = b
+        n_out += 1
+    return n_out
+
+
+@njit(cache=True)
 def margin_intervals(Ps, Qs, g, alpha, n0, taus, changes, tail, lo, hi):
     """Delay intervals in ``[lo, hi]`` where no root has ``Re s >= -alpha``: rows ``(a, b)``, exact ends.
 
@@ -478,11 +490,7 @@ def margin_intervals(Ps, Qs, g, alpha, n0, taus, changes, tail, lo, hi):
         if count == 0:
             t_next = tail_event(Ps, Qs, g, alpha, tail, tail_done + 1.0)[0] if g != 0.0 else math.inf
             end = min(h_next, t_next)
-            a, b = max(x, lo), min(end, hi)
-            if a < b or (a == b and lo == hi):
-                out[n_out, 0] = a
-                out[n_out, 1] = b
-                n_out += 1
+            n_out = keep_interval(out, n_out, x, end, lo, hi)
             if end >= hi:
                 break
         else:

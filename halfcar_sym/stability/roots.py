@@ -41,6 +41,7 @@ import numpy as np
 from numba import njit
 
 from halfcar_sym.core.errors import ConvergenceError, DisagreementError, InputError, ModelError
+from halfcar_sym.core.loader import Model
 from halfcar_sym.stability import chart
 
 #: Smallest Chebyshev size, added to what the delay and the frequencies need.
@@ -316,8 +317,15 @@ def _count_right_of(roots: np.ndarray, line: float) -> tuple[int, int]:
     return int(np.sum(roots.real >= line + edge)), int(np.sum(roots.real >= line - edge))
 
 
+def _check_request(count: int, g: float, tau: float, margin: float) -> None:
+    if count < 1:
+        raise InputError("count must be >= 1")
+    if not (math.isfinite(g) and math.isfinite(tau) and math.isfinite(margin)) or tau < 0 or margin < 0:
+        raise InputError(f"need finite g, tau >= 0 and margin >= 0, got g={g!r}, tau={tau!r}, margin={margin!r}")
+
+
 def rightmost_roots(
-    model, p: np.ndarray, g: float, tau: float, count: int = 8, margin: float = 0.0, size_max: int | None = None
+    model: Model, p: np.ndarray, g: float, tau: float, count: int = 8, margin: float = 0.0, size_max: int | None = None
 ) -> RootsResult:
     """The ``count`` rightmost characteristic roots at gain ``g`` and delay ``tau`` (s), checked by the exact count.
 
@@ -328,10 +336,7 @@ def rightmost_roots(
     ``DisagreementError`` if no size up to ``size_max`` (default ``SIZE_MAX``) gets there,
     ``ConvergenceError`` if the listed roots left of ``-margin`` are not resolved by then.
     """
-    if count < 1:
-        raise InputError("count must be >= 1")
-    if not (math.isfinite(g) and math.isfinite(tau) and math.isfinite(margin)) or tau < 0 or margin < 0:
-        raise InputError(f"need finite g, tau >= 0 and margin >= 0, got g={g!r}, tau={tau!r}, margin={margin!r}")
+    _check_request(count, g, tau, margin)
     g, tau, margin = float(g), float(tau), float(margin)
     top = SIZE_MAX if size_max is None else int(size_max)
     k = model.kernels
@@ -370,13 +375,19 @@ def rightmost_roots(
         if n_cheb >= top:
             break
         n_cheb = min(max(math.ceil(GROWTH * n_cheb), needed), top)
-    surely, _ = _count_right_of(roots, line)
+    raise _unresolved(roots, agrees, line, exact, count, n_cheb, needed, g, tau)
+
+
+def _unresolved(roots: np.ndarray, agrees: bool, line: float, exact: int, count: int, n_cheb: int, needed: int,
+                g: float, tau: float) -> DisagreementError | ConvergenceError:
+    """Why the collocation stopped at its largest size: its count disagrees, or the roots asked for need more."""
     if not agrees:
-        raise DisagreementError(
+        surely, _ = _count_right_of(roots, line)
+        return DisagreementError(
             f"roots with Re s >= {line:g}: the collocation finds {surely} up to Chebyshev size {n_cheb}, "
             f"the crossing count says {exact} (g={g:g}, tau={tau:g})"
         )
-    raise ConvergenceError(
+    return ConvergenceError(
         f"the {count} rightmost roots are not resolved at Chebyshev size {n_cheb} (they need {needed}; "
         f"g={g:g}, tau={tau:g})"
     )
@@ -401,6 +412,6 @@ def _result(
     )
 
 
-def spectral_abscissa(model, p: np.ndarray, g: float, tau: float) -> float:
+def spectral_abscissa(model: Model, p: np.ndarray, g: float, tau: float) -> float:
     """Largest real part of the characteristic roots (1/s) at gain ``g`` and delay ``tau``."""
     return rightmost_roots(model, p, g, tau, count=2).spectral_abscissa

@@ -24,6 +24,14 @@ two (a common factor and a frequency scaling ``s = 2^-t s'``, neither of which
 changes the stable gains or any rounding) and reported in the original scale;
 entries that do not fit in float64 even so raise ``InputError``
 (``ParameterError`` naming the parameters from ``routh_analysis``).
+
+Coefficient order.  ``P`` and ``Q`` (polynomials in ``s``) come highest degree first, as
+everywhere in the package; the polynomials in ``g`` here (entries, conditions) are
+ascending, ``numpy.polynomial``'s order and the order the commands print (``a + b g +
+c g^2``; JSON ``"coefficient_order": "ascending powers of g"``).  They stay ascending on
+purpose: forming the same products highest first sums their terms in the other order,
+which changes the last bit of about one product in ten (measured on the three models at
+random parameters), and with it digits that ``routh --json`` and the report print.
 """
 
 from __future__ import annotations
@@ -35,6 +43,7 @@ import numpy as np
 from numpy.polynomial import polynomial as npoly
 
 from halfcar_sym.core.errors import ComputationError, InputError, ModelError
+from halfcar_sym.core.loader import Model
 from halfcar_sym.core.ranges import range_error
 from halfcar_sym.stability.polynomials import real_roots, root_bound
 
@@ -220,7 +229,7 @@ def _real_roots_ascending(c: np.ndarray) -> np.ndarray:
     return np.asarray(roots)
 
 
-def routh_analysis(model, p: np.ndarray) -> RouthResult:
+def routh_analysis(model: Model, p: np.ndarray) -> RouthResult:
     """The Routh array of the model's ``P + g Q`` with ``g`` symbolic, and the exact intervals of stable ``g``."""
     try:
         return routh_from_coefficients(*model.kernels.char_coeffs(p))
