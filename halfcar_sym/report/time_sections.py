@@ -33,15 +33,21 @@ def _rms_rows(passive: Comparison, scenarios: list[tuple[str, Comparison]]) -> l
     return rows
 
 
-def time_section(ctx: Context) -> str:
-    """Figs. 4-8 and Table 2: passive, the paper's point, our optima (peak and at-50-rad/s norms)."""
+def _scenarios(ctx: Context) -> tuple[list[tuple[str, str, float, float]], list[tuple[str, Comparison]]]:
+    """The points shown (label, figure stem, gain, delay) and their passive-against-feedback comparisons: the
+    paper's point, our optima (peak and at-50-rad/s norms)."""
     points = [("paper's point", "papers-point", paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)]
     for norm in ("peak", "at"):
         r = ctx.optima[norm]
         points.append((f"our optimum ({norm} norm)", f"our-optimum-{norm}", r.gain, r.delay))
     scenarios = [(label, compare(ctx.model, ctx.p, g, tau, verdict=feasibility(ctx.model, ctx.p, g, tau)))
                  for label, _, g, tau in points]
-    passive = scenarios[1][1]
+    return points, scenarios
+
+
+def _history_figures(ctx: Context, points: list[tuple[str, str, float, float]],
+                     scenarios: list[tuple[str, Comparison]]) -> list[str]:
+    """Figs. 4-8: one figure of time histories per scenario, passive and with feedback; their file names."""
     from halfcar_sym.report.figures import histories_figure
 
     figures = []
@@ -54,7 +60,11 @@ def time_section(ctx: Context) -> str:
         title = (f"{ctx.name}: {label}, {state}; {run.force:g} cos({run.omega:g} t) N on the engine, "
                  "zero initial history")
         figures.append(ctx.save(histories_figure(runs, title), f"figs4-8-{stem}"))
-    best = scenarios[1][1]
+    return figures
+
+
+def _table_2_claims(ctx: Context, best: Comparison) -> None:
+    """The paper's Table 2 claims (passive RMS values, reductions), checked at our peak-norm optimum."""
     peak = ctx.optima["peak"]
     src = ctx.argv("simulate", "--gain", cli_number(peak.gain), "--delay", cli_number(peak.delay))
     ratios = []
@@ -85,10 +95,24 @@ def time_section(ctx: Context) -> str:
         "a stable controller still reduces every indicator by about half",
         red_sources,
     )
+
+
+def _rms_header(scenarios: list[tuple[str, Comparison]]) -> list[str]:
     header = ["indicator", "paper passive", "ours passive", "ours / paper", "paper feedback"]
     for k, (label, _) in enumerate(scenarios):
         header += [f"{label} RMS", f"{label} reduction %"] + (["paper's point / paper feedback"] if k == 0 else [])
     header.append("paper reduction %")
+    return header
+
+
+def time_section(ctx: Context) -> str:
+    """Figs. 4-8 and Table 2: passive, the paper's point, our optima (peak and at-50-rad/s norms)."""
+    points, scenarios = _scenarios(ctx)
+    passive = scenarios[1][1]
+    figures = _history_figures(ctx, points, scenarios)
+    best = scenarios[1][1]
+    _table_2_claims(ctx, best)
+    header = _rms_header(scenarios)
     paper_ratio_a = paper.TABLE_2["body_acceleration"][0] / paper.TABLE_2["body_displacement"][0]
     paper_ratio_p = paper.TABLE_2["pitch_acceleration"][0] / paper.TABLE_2["pitch_angle"][0]
     pr = best.passive.rms_dict()
