@@ -13,7 +13,7 @@ import sympy as sp
 
 from halfcar_sym.codegen.kernel import Kernel
 from halfcar_sym.codegen.printer import KernelPrinter
-from halfcar_sym.definitions.base import Model
+from halfcar_sym.definitions.base import ModelDefinition
 from halfcar_sym.symbolic.characteristic import (
     Characteristic,
     E,
@@ -228,7 +228,7 @@ def _pretty(expr: sp.Expr) -> str:
     return sp.pretty(expr, use_unicode=False, wrap_line=False)
 
 
-def _metadata(model: Model, ls: LinearSystem, ch: Characteristic) -> str:
+def _metadata(model: ModelDefinition, ls: LinearSystem, ch: Characteristic) -> str:
     def tup(items: list) -> str:
         return repr(tuple(items))
 
@@ -264,7 +264,7 @@ def _metadata(model: Model, ls: LinearSystem, ch: Characteristic) -> str:
     return "\n".join(lines) + "\n"
 
 
-def render(model: Model, source: str) -> str:
+def render(model: ModelDefinition, source: str) -> str:
     """The complete text of ``generated/<model>.py``."""
     ls = linear_system(model)
     ch = characteristic(ls)

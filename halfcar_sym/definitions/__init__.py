@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from halfcar_sym.core.errors import HalfcarError, ModelError
-from halfcar_sym.definitions.base import Model
+from halfcar_sym.definitions.base import ModelDefinition
 
 
 @dataclass(frozen=True)
@@ -22,7 +22,7 @@ class Definition:
     """A built model definition and the file it came from (``halfcar_sym/definitions/<module>.py``)."""
 
     source: str
-    model: Model
+    model: ModelDefinition
 
 
 def _import_file(path: Path):
@@ -79,6 +79,6 @@ def definition_from_file(path: str | Path) -> Definition:
     return definition
 
 
-def definitions() -> list[Model]:
+def definitions() -> list[ModelDefinition]:
     """Every model definition in this package, sorted by module name."""
     return [d.model for d in find_definitions()]

@@ -131,7 +131,8 @@ class MatrixModel:
     parameters: tuple[Parameter, ...]
 
 
-Model = LagrangianModel | MatrixModel
+#: A model definition of either kind (``halfcar_sym.core.loader.Model`` is the loaded, generated model).
+ModelDefinition = LagrangianModel | MatrixModel
 
 
 def coordinate(name: str, unit: str, description: str) -> Coordinate:

@@ -13,15 +13,13 @@ from __future__ import annotations
 
 import sympy as sp
 
-from halfcar_sym.definitions.base import Excitation, Feedback, LagrangianModel, Output, coordinate
-from halfcar_sym.definitions.halfcar_params import TABLE_1, symbols
+from halfcar_sym.definitions.base import Excitation, Feedback, LagrangianModel
+from halfcar_sym.definitions.halfcar_params import TABLE_1, coordinates, ride_outputs, symbols
 
 
 def build() -> LagrangianModel:
     """Declare the Lagrangian half-car."""
-    x_e = coordinate("x_e", "m", "engine vertical displacement")
-    x_c = coordinate("x_c", "m", "body centroid vertical displacement")
-    theta = coordinate("theta", "rad", "body pitch angle")
+    x_e, x_c, theta = coordinates()
     Lf, Lr, Le, mc, Ic, me, ke, ksf, ksr, ce, csf, csr = symbols()
 
     def front(q: sp.Expr, th: sp.Expr) -> sp.Expr:
@@ -48,12 +46,6 @@ def build() -> LagrangianModel:
         dissipation=dissipation,
         excitation=Excitation("f_d", "N", e, "engine vertical force, pushing the engine up"),
         feedback=Feedback(e, e - mount(c, t), "N/m", "actuator between engine and mount: f = g x_e(t - tau)"),
-        outputs=(
-            Output("body_displacement", "m", c, 0, "body centroid vertical displacement"),
-            Output("pitch_angle", "rad", t, 0, "body pitch angle"),
-            Output("engine_displacement", "m", e, 0, "engine vertical displacement"),
-            Output("body_acceleration", "m/s^2", c, 2, "body centroid vertical acceleration"),
-            Output("pitch_acceleration", "rad/s^2", t, 2, "body pitch angular acceleration"),
-        ),
+        outputs=ride_outputs(x_e, x_c, theta),
         parameters=TABLE_1,
     )

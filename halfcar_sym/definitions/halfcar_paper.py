@@ -11,15 +11,13 @@ from __future__ import annotations
 
 import sympy as sp
 
-from halfcar_sym.definitions.base import Excitation, Feedback, MatrixModel, Output, coordinate
-from halfcar_sym.definitions.halfcar_params import TABLE_1, symbols
+from halfcar_sym.definitions.base import Excitation, Feedback, MatrixModel
+from halfcar_sym.definitions.halfcar_params import TABLE_1, coordinates, ride_outputs, symbols
 
 
 def build() -> MatrixModel:
     """Declare the printed matrix ``A(s, E)`` with ``E = g e^{-s tau}``."""
-    x_e = coordinate("x_e", "m", "engine vertical displacement")
-    x_c = coordinate("x_c", "m", "body centroid vertical displacement")
-    theta = coordinate("theta", "rad", "body pitch angle")
+    x_e, x_c, theta = coordinates()
     Lf, Lr, Le, mc, Ic, me, ke, ksf, ksr, ce, csf, csr = symbols()
     s = sp.Symbol("s")
     E = sp.Symbol("E")
@@ -32,7 +30,7 @@ def build() -> MatrixModel:
     a31 = Le * (ce * s + ke + E)
     a32 = (Lr * ksr - Lf * ksf - Le * ke) + s * (Lr * csr - Lf * csf - Le * ce)
     a33 = Ic * s**2 + Lf * (Lf * ksf + Le * ke) + Lr**2 * ksr + s * (Lf * (Lf * csf + Le * ce) + Lr**2 * csr)
-    e, c, t = x_e.symbol, x_c.symbol, theta.symbol
+    e = x_e.symbol
     return MatrixModel(
         name="halfcar-paper",
         description="3-DOF half-car with the characteristic matrix entries exactly as printed (eq. 2)",
@@ -43,12 +41,6 @@ def build() -> MatrixModel:
         input_vector=sp.Matrix([1, 0, 0]),
         excitation=Excitation("f_d", "N", e, "engine vertical force (first equation's right-hand side)"),
         feedback=Feedback(e, e, "N/m", "f = g x_e(t - tau), entering column 1 as printed"),
-        outputs=(
-            Output("body_displacement", "m", c, 0, "body centroid vertical displacement"),
-            Output("pitch_angle", "rad", t, 0, "body pitch angle"),
-            Output("engine_displacement", "m", e, 0, "engine vertical displacement"),
-            Output("body_acceleration", "m/s^2", c, 2, "body centroid vertical acceleration"),
-            Output("pitch_acceleration", "rad/s^2", t, 2, "body pitch angular acceleration"),
-        ),
+        outputs=ride_outputs(x_e, x_c, theta),
         parameters=TABLE_1,
     )

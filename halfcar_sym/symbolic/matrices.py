@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from halfcar_sym.core.errors import ModelError
-from halfcar_sym.definitions.base import LagrangianModel, MatrixModel, Model
+from halfcar_sym.definitions.base import LagrangianModel, MatrixModel, ModelDefinition
 
 
 @dataclass(frozen=True)
@@ -43,7 +43,7 @@ def _constant_hessian(expr: sp.Expr, variables: tuple[sp.Symbol, ...], what: str
     return hess.applyfunc(sp.expand)
 
 
-def _output_map(model: Model, q: tuple[sp.Symbol, ...]) -> tuple[sp.Matrix, tuple[int, ...]]:
+def _output_map(model: ModelDefinition, q: tuple[sp.Symbol, ...]) -> tuple[sp.Matrix, tuple[int, ...]]:
     rows = []
     for out in model.outputs:
         grad = _gradient(out.expression, q)
@@ -90,7 +90,7 @@ def from_matrix(model: MatrixModel) -> LinearSystem:
     return LinearSystem(parts["M"], parts["C"], parts["K"], parts["Kd"], model.input_vector, outputs, orders, q)
 
 
-def linear_system(model: Model) -> LinearSystem:
+def linear_system(model: ModelDefinition) -> LinearSystem:
     """The matrices of any model definition."""
     if isinstance(model, LagrangianModel):
         return from_lagrangian(model)

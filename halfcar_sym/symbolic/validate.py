@@ -16,7 +16,7 @@ import sympy as sp
 
 from halfcar_sym.codegen.module import module_name
 from halfcar_sym.core.errors import ModelError
-from halfcar_sym.definitions.base import Coordinate, LagrangianModel, MatrixModel, Model, Output, Parameter
+from halfcar_sym.definitions.base import Coordinate, LagrangianModel, MatrixModel, ModelDefinition, Output, Parameter
 
 #: A model name: letters, digits, ``-`` and ``_``, starting with a letter.
 MODEL_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
@@ -27,11 +27,11 @@ ITEM_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 RESERVED = frozenset({"s", "E", "g", "tau", "w", "z", "u", "params"})
 
 
-def _error(model: Model, item: str, problem: str) -> ModelError:
+def _error(model: ModelDefinition, item: str, problem: str) -> ModelError:
     return ModelError(f"model {model.name!r}: {item}: {problem}")
 
 
-def _check_name(model: Model) -> None:
+def _check_name(model: ModelDefinition) -> None:
     name = model.name
     if not isinstance(name, str) or not MODEL_NAME.fullmatch(name):
         raise ModelError(
@@ -41,7 +41,8 @@ def _check_name(model: Model) -> None:
         raise ModelError(f"model name {name!r}: its module name {module_name(name)!r} is a Python keyword")
 
 
-def _check_item_name(model: Model, kind: str, name: object, seen: dict[str, str], reserved: bool = True) -> str:
+def _check_item_name(model: ModelDefinition, kind: str, name: object, seen: dict[str, str],
+                     reserved: bool = True) -> str:
     if not isinstance(name, str) or not ITEM_NAME.fullmatch(name) or keyword.iskeyword(name):
         raise _error(model, f"{kind} {name!r}", "the name must be an identifier (letters, digits, '_'; no spaces)")
     if reserved and name in RESERVED:
@@ -52,7 +53,7 @@ def _check_item_name(model: Model, kind: str, name: object, seen: dict[str, str]
     return name
 
 
-def _check_parameters(model: Model, seen: dict[str, str]) -> None:
+def _check_parameters(model: ModelDefinition, seen: dict[str, str]) -> None:
     for par in model.parameters:
         if not isinstance(par, Parameter) or not isinstance(par.symbol, sp.Symbol):
             raise _error(model, "parameters", f"{par!r} is not a Parameter with a SymPy symbol")
@@ -62,7 +63,7 @@ def _check_parameters(model: Model, seen: dict[str, str]) -> None:
         # constraint and default: checked when the Parameter is made (models.base)
 
 
-def _check_coordinates(model: Model, seen: dict[str, str]) -> None:
+def _check_coordinates(model: ModelDefinition, seen: dict[str, str]) -> None:
     if not model.coordinates:
         raise _error(model, "coordinates", "there must be at least one")
     for coord in model.coordinates:
@@ -74,27 +75,27 @@ def _check_coordinates(model: Model, seen: dict[str, str]) -> None:
             _check_item_name(model, kind, sym.name, seen)
 
 
-def _expression(model: Model, item: str, expr: object) -> sp.Expr:
+def _expression(model: ModelDefinition, item: str, expr: object) -> sp.Expr:
     try:
         return sp.sympify(expr)
     except (sp.SympifyError, TypeError, ValueError):
         raise _error(model, item, f"{expr!r} is not a SymPy expression") from None
 
 
-def _symbols(model: Model) -> tuple[set, tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
+def _symbols(model: ModelDefinition) -> tuple[set, tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
     params = {par.symbol for par in model.parameters}
     q = tuple(c.symbol for c in model.coordinates)
     qd = tuple(c.velocity for c in model.coordinates)
     return params, q, qd
 
 
-def _only_known_symbols(model: Model, item: str, expr: sp.Expr, allowed: set) -> None:
+def _only_known_symbols(model: ModelDefinition, item: str, expr: sp.Expr, allowed: set) -> None:
     unknown = sorted(str(sym) for sym in expr.free_symbols - allowed)
     if unknown:
         raise _error(model, item, f"uses {', '.join(unknown)}, which is neither a parameter nor a coordinate")
 
 
-def _linear_in_coordinates(model: Model, item: str, expr: object, velocity_hint: str) -> sp.Expr:
+def _linear_in_coordinates(model: ModelDefinition, item: str, expr: object, velocity_hint: str) -> sp.Expr:
     """``expr``: a non-zero linear form in the coordinates with parameter coefficients."""
     params, q, qd = _symbols(model)
     expr = _expression(model, item, expr)
@@ -111,7 +112,7 @@ def _linear_in_coordinates(model: Model, item: str, expr: object, velocity_hint:
     return expr
 
 
-def _quadratic_form(model: Model, item: str, expr: object, variables: tuple[sp.Symbol, ...], of: str) -> None:
+def _quadratic_form(model: ModelDefinition, item: str, expr: object, variables: tuple[sp.Symbol, ...], of: str) -> None:
     """``expr``: a quadratic form in ``variables`` (no linear or constant part), parameters as coefficients."""
     params, q, qd = _symbols(model)
     expr = sp.expand(_expression(model, item, expr))
@@ -127,7 +128,7 @@ def _quadratic_form(model: Model, item: str, expr: object, variables: tuple[sp.S
         )
 
 
-def _check_outputs(model: Model, seen: dict[str, str]) -> None:
+def _check_outputs(model: ModelDefinition, seen: dict[str, str]) -> None:
     outputs: Sequence[Output] = model.outputs
     if not outputs:
         raise _error(model, "outputs", "there must be at least one")
@@ -176,12 +177,12 @@ def _check_matrix(model: MatrixModel) -> None:
         raise _error(model, "input_vector", "is zero: the excitation would enter no equation")
 
 
-def _at_defaults(model: Model, mat: sp.Matrix) -> sp.Matrix:
+def _at_defaults(model: ModelDefinition, mat: sp.Matrix) -> sp.Matrix:
     """``mat`` with every parameter at its default, as exact rationals."""
     return mat.subs({par.symbol: sp.Rational(par.default) for par in model.parameters})
 
 
-def _check_system(model: Model) -> None:
+def _check_system(model: ModelDefinition) -> None:
     """Checks on the derived matrices: inertia for every coordinate, feedback and excitation that enter."""
     from halfcar_sym.symbolic.matrices import linear_system
 
@@ -220,7 +221,7 @@ def _check_system(model: Model) -> None:
         raise _error(model, "feedback", "does not enter det A at the default parameters (Q = 0): g would do nothing")
 
 
-def validate(model: Model) -> None:
+def validate(model: ModelDefinition) -> None:
     """``ModelError`` naming the model, the item and the problem if the generator cannot handle ``model``."""
     if not isinstance(model, LagrangianModel | MatrixModel):
         raise ModelError(f"not a model definition: {type(model).__name__} (build() must return a LagrangianModel "
@@ -243,7 +244,7 @@ def validate(model: Model) -> None:
     _check_system(model)
 
 
-def validate_all(definitions: Iterable[tuple[str, Model]]) -> None:
+def validate_all(definitions: Iterable[tuple[str, ModelDefinition]]) -> None:
     """``validate`` each ``(source, model)``, then refuse two definitions of one name or of one module file."""
     by_name: dict[str, str] = {}
     by_file: dict[str, tuple[str, str]] = {}
