@@ -13,7 +13,7 @@ import numpy as np
 
 from halfcar_sym.core.errors import DisagreementError, HalfcarError
 from halfcar_sym.core.loader import DEFAULT_MODEL, Model, load_model, model_names
-from halfcar_sym.core.params import ParameterError, load_toml, parse_assignments
+from halfcar_sym.core.params import ParameterError, load_toml, parse_assignments, parse_number
 
 
 class CliError(HalfcarError):
@@ -86,14 +86,11 @@ def check_delay(tau: float, what: str = "--delay") -> float:
 
 
 def number(text: str) -> float:
-    """``argparse`` type: a finite float."""
+    """``argparse`` type: a finite float (``parse_number``)."""
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
-    return value
+        return parse_number(text)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _integer_at_least(text: str, least: int) -> int:

@@ -19,14 +19,15 @@ from halfcar_sym.core.errors import ParameterError
 __all__ = ["ParameterError", "build_vector", "load_toml", "parse_assignments", "parse_number"]
 
 
-def parse_number(text: str, what: str) -> float:
-    """A finite float from user text, or ``ParameterError``."""
+def parse_number(text: str, what: str | None = None) -> float:
+    """A finite float from user text, or ``ParameterError`` (its message begins with ``what``, if given)."""
+    prefix = f"{what}: " if what else ""
     try:
         value = float(text)
     except (TypeError, ValueError):
-        raise ParameterError(f"{what}: {text!r} is not a number") from None
+        raise ParameterError(f"{prefix}{text!r} is not a number") from None
     if not math.isfinite(value):
-        raise ParameterError(f"{what}: {text!r} is not finite")
+        raise ParameterError(f"{prefix}{text!r} is not finite")
     return value
 
 
