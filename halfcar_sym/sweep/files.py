@@ -26,7 +26,6 @@ from halfcar_sym.core.io import write_bytes, write_text
 
 #: Output formats and their file extensions.
 FORMATS = {"parquet": "parquet", "csv": "csv"}
-KINDS = ("int", "float", "bool", "intervals")
 
 Schema = tuple[tuple[str, str], ...]
 Table = dict[str, np.ndarray]
@@ -167,7 +166,6 @@ def read_chunks(paths: Sequence[str | Path], schema: Schema, columns: Iterable[s
 
 __all__ = [
     "FORMATS",
-    "KINDS",
     "Schema",
     "Table",
     "chunk_name",

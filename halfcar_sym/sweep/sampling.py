@@ -176,25 +176,10 @@ def parameter_rows(p: np.ndarray, indices: Sequence[int], values: np.ndarray) ->
     return rows
 
 
-def check_rows(model: Model, rows: np.ndarray) -> None:
-    """``ParameterError`` if any row breaks a parameter constraint (a guard before work is sent out)."""
-    k = model.kernels
-    for j, (name, constraint, unit) in enumerate(zip(k.PARAM_NAMES, k.PARAM_CONSTRAINTS, k.PARAM_UNITS)):
-        column = rows[:, j]
-        bad = ~np.isfinite(column)
-        if constraint == "> 0":
-            bad |= column <= 0
-        elif constraint == ">= 0":
-            bad |= column < 0
-        if bad.any():
-            check_constraint(name, float(column[np.argmax(bad)]), constraint, unit)  # raises
-
-
 __all__ = [
     "DESIGNS",
     "TRUNCATE_SD",
     "VarySpec",
-    "check_rows",
     "draw_samples",
     "parameter_rows",
     "parse_spec",
