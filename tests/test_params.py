@@ -159,3 +159,26 @@ def test_oscillator_range(oscillator):
     oscillator.parameters(wn=1e76)
     with pytest.raises(ParameterError, match="wn = 1e\\+78"):
         oscillator.parameters(wn=1e78)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [("abc", "'abc' is not a number"), ("inf", "'inf' is not finite"), ("1e400", "'1e400' is not finite")],
+)
+def test_one_number_reader_for_parameters_and_options(text, message):
+    """``--param`` values and numeric options go through one reader: the same refusal, with or without a prefix."""
+    import argparse
+
+    from halfcar_sym.cli.common import number
+    from halfcar_sym.core.params import parse_number
+
+    with pytest.raises(ParameterError) as bare:
+        parse_number(text)
+    assert str(bare.value) == message
+    with pytest.raises(ParameterError) as named:
+        parse_number(text, "parameter ke")
+    assert str(named.value) == f"parameter ke: {message}"
+    with pytest.raises(argparse.ArgumentTypeError) as option:
+        number(text)
+    assert str(option.value) == message
+    assert number(" -1.5e5 ") == parse_number(" -1.5e5 ") == -150000.0
