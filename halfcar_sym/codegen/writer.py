@@ -8,14 +8,13 @@ exists is removed; any other file is left alone.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from halfcar_sym.codegen.module import module_name, render
 from halfcar_sym.core.errors import HalfcarError, ModelError
+from halfcar_sym.core.io import write_text
 from halfcar_sym.definitions import Definition, find_definitions
 from halfcar_sym.symbolic.validate import validate_all
 
@@ -48,10 +47,7 @@ def _write(path: Path, text: str) -> bool:
             return False
     except (OSError, UnicodeDecodeError):
         pass
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-        handle.write(text)
-    os.replace(tmp, path)
+    write_text(path, text)
     return True
 
 
