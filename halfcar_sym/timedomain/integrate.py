@@ -20,8 +20,8 @@ of ``(y_n, y'_n, y_{n+1}, y'_{n+1})`` (error O(h^4), like the method), with
 and delayed states.  A final step shorter than ``h`` (when ``t_end`` is not a
 multiple of ``h``) takes its delayed stages from that interpolant.
 
-The kernels take plain arrays only (no jitted functions as arguments), so
-numba's cache serves every later process.
+The kernels take arrays and named tuples of arrays (``LinearDde``, ``StepGrid``, ...),
+never jitted functions as arguments, so numba's cache serves every later process.
 """
 
 from __future__ import annotations
