@@ -18,7 +18,7 @@ import sympy as sp
 from halfcar_sym import runtime
 from halfcar_sym.codegen.kernel import INDENT, WIDTH, Kernel
 from halfcar_sym.codegen.printer import KernelPrinter
-from halfcar_sym.definitions.base import Model
+from halfcar_sym.definitions.base import ModelDefinition
 from halfcar_sym.symbolic.characteristic import (
     Characteristic,
     E,
@@ -64,7 +64,7 @@ _KERNEL_NAMES = frozenset(
 )
 
 
-def _parameter_names(model: Model) -> dict[sp.Symbol, str]:
+def _parameter_names(model: ModelDefinition) -> dict[sp.Symbol, str]:
     """How each parameter appears in a kernel body: its own name, read once from ``p`` at the top.
 
     Named locals instead of ``p[i]`` in every term keep the bodies legible and
@@ -289,7 +289,7 @@ def _tuple(items: list) -> str:
     return "\n".join(lines + [")"])
 
 
-def _metadata(model: Model, ls: LinearSystem, ch: Characteristic) -> str:
+def _metadata(model: ModelDefinition, ls: LinearSystem, ch: Characteristic) -> str:
     tup = _tuple
 
     pars = model.parameters
@@ -324,7 +324,7 @@ def _metadata(model: Model, ls: LinearSystem, ch: Characteristic) -> str:
     return "\n".join(lines) + "\n"
 
 
-def render(model: Model, source: str) -> str:
+def render(model: ModelDefinition, source: str) -> str:
     """The complete text of ``generated/<model>.py``."""
     ls = linear_system(model)
     ch = characteristic(ls)
