@@ -214,7 +214,9 @@ from halfcar_sym.core.loader import load_model
 out = io.StringIO()
 with contextlib.redirect_stdout(out):
     rc = main(["roots", "--model", sys.argv[1], "--gain", "0.5", "--delay", "0", "--json"])
-kernel = load_model(sys.argv[1]).kernels.char_det_ds
+model = load_model(sys.argv[1])
+kernel = model.kernels.char_det_ds  # roots ran interpreted: call the compiled kernel itself
+kernel(0.1 + 1j, 0.5, 0.0, model.parameters())
 print(json.dumps({
     "rc": rc,
     "roots": json.loads(out.getvalue())["roots"],
@@ -239,10 +241,9 @@ def test_second_process_imports_no_sympy_and_hits_numba_cache(tmp_path):
     """
     env = dict(os.environ, HALFCAR_CACHE=str(tmp_path / "cache"))
     path = model_file(tmp_path, name="procs")
-    first = subprocess.run([sys.executable, "-m", "halfcar_sym.cli", "roots", "--model", str(path), "--gain", "0.5",
-                            "--delay", "0", "--json"], capture_output=True, text=True, env=env, cwd=tmp_path)
-    assert first.returncode == 0, first.stderr
-    assert first.stderr.count("\n") == 1 and "generating model procs" in first.stderr
+    first, err = _second_run(path, env)
+    assert err.count("\n") == 1 and "generating model procs" in err
+    assert first["misses"] >= 1 and first["hits"] == 0  # compiled here, into numba's cache
     second, err = _second_run(path, env)
     assert err == ""  # found in the cache: nothing said
     assert second["rc"] == 0 and second["sympy"] == []

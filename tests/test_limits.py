@@ -22,7 +22,7 @@ from halfcar_sym.core.errors import SizeLimitError
 from halfcar_sym.stability.chart import chart, stable_delay_intervals, unstable_count
 from halfcar_sym.stability.crossing import crossings
 from halfcar_sym.stability.roots import rightmost_roots, spectral_abscissa
-from tests.cli_helpers import ROOT
+from tests.cli_helpers import ROOT, run_main
 from tests.test_chart import _oscillator_closed_form_count
 
 #: Seconds a command that used to hang or run for minutes gets (start-up and numba cache loading included).
@@ -327,3 +327,14 @@ def _library_limits(halfcar) -> None:
                     samples=100_000_000, gain=0.0, delay=0.0)
     with pytest.raises(SizeLimitError, match="a count holds at most"):
         unstable_count(halfcar, p, 1e5, 1e4, 1.0)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_count_at_an_astronomic_delay_is_refused_before_it_is_counted(halfcar, compiled: bool) -> None:
+    """At tau = 1e300 s every crossing frequency passes about 1e300 times: no count holds that exactly."""
+    p = halfcar.parameters()
+    with pytest.raises(SizeLimitError, match="a count holds at most"):
+        unstable_count(halfcar, p, -1e5, 1e300, compiled=compiled)
+    assert unstable_count(halfcar, p, -1e5, 1e3, compiled=compiled) == unstable_count(halfcar, p, -1e5, 1e3)
+    code, out, err = run_main(["roots", "--gain=-1e5", "--delay", "1e300", "--count", "4"])
+    assert code == 2 and out == "" and err.count("\n") == 1 and "a count holds at most" in err, err

@@ -187,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
     passive = frequency_response(model, p, 0.0, 0.0, f)
     outputs = displacement_outputs(model)
     obj, obj_passive = objective_curve(closed, spec), objective_curve(passive, spec)
-    verdict = feasibility(model, p, g, tau, margin=0.0, strict=True)
+    verdict = feasibility(model, p, g, tau, margin=0.0, strict=True, compiled=False)
     unit = model.kernels.GAIN_UNIT
     warn_about_stability("frf", verdict, unit, "the closed-loop response is only formal")
     section = _line_section(args, model, p, (g, tau), spec) if args.rpm or args.weighting else None

@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     if not model.single_loop:
         return _general(args, model, p, c)
     g, tau = gain_and_delay(model, c)
-    result = rightmost_roots(model, p, g, tau, count=args.count)
+    result = rightmost_roots(model, p, g, tau, count=args.count, compiled=False)
     roots = [{"re": z.real, "im": z.imag} for z in result.roots]
     if args.json:
         print_json(

@@ -167,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
     runs = 1 if args.no_passive else 2
     limits.simulation(sample_count(t_end, rate), 0, runs, name=f"--t-end {t_end:g} at --rate {rate:g}")
     check_steps(model, p, g, tau, t_end, omegas)
-    verdict = feasibility(model, p, g, tau, strict=True)
+    verdict = feasibility(model, p, g, tau, strict=True, compiled=False)
     warn_about_stability("simulate", verdict, model.kernels.GAIN_UNIT, "the response grows; simulating anyway")
     comparison = compare(model, p, g, tau, t_end=t_end, force=forces, omega=omegas, rate=rate,
                          passive=not args.no_passive, bound=bound, verdict=verdict)

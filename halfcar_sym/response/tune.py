@@ -28,6 +28,7 @@ import numpy as np
 
 from halfcar_sym.core import limits
 from halfcar_sym.core.errors import InputError, ModelError
+from halfcar_sym.core.interpret import interpreted
 from halfcar_sym.core.loader import Model
 from halfcar_sym.response.frf import transfer_on_axis
 from halfcar_sym.stability.crossing import count_at
@@ -145,7 +146,7 @@ def tune(model: Model, p: np.ndarray, output: str, frequency_hz: float,
     NPk, NQk = trim(a / scale), trim(b / scale)
     branches = []
     for g, tau in branch_points(target, w, delay_bound):
-        roots = rightmost_roots(model, p, g, tau, count=2)
+        roots = rightmost_roots(model, p, g, tau, count=2, compiled=False)
         branches.append(Branch(
             gain=float(g), delay=float(tau), stable=roots.stable, spectral_abscissa=roots.spectral_abscissa,
             unstable_count=roots.counted, notch_depth_db=_depth_db(model, p, k, g, tau, w),
@@ -164,5 +165,6 @@ def _zero_dynamics_unstable(NP: np.ndarray, NQ: np.ndarray, g: float, tau: float
     if NP.shape[0] <= NQ.shape[0] or NP.shape[0] < 2:
         return -1  # not a retarded quasi-polynomial: no exact count
     step = NEARBY * max(tau, 1e-300)
-    counts = [int(count_at(NP, NQ, float(g), float(t))) for t in (max(tau - step, 0.0), tau + step)]
+    count = interpreted(count_at)  # a few counts per branch: nothing to compile
+    counts = [int(count(NP, NQ, float(g), float(t))) for t in (max(tau - step, 0.0), tau + step)]
     return min(counts)

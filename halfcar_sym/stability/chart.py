@@ -32,6 +32,7 @@ from numba import njit
 
 from halfcar_sym.core import limits
 from halfcar_sym.core.errors import InputError, SizeLimitError
+from halfcar_sym.core.interpret import interpreted
 from halfcar_sym.core.loader import Model
 from halfcar_sym.stability.crossing import (
     TWO_PI,
@@ -73,6 +74,17 @@ BLOCK = 64
 #: a backstop for a pathological column; the estimate itself is what the limits check.
 TRACE_FACTOR = 100.0
 TRACE_SLACK = 1_000_000
+#: Estimated margin-trace steps above which an interpreted count runs its trace compiled (about 20 us a step).
+INTERPRETED_STEPS = 5_000
+
+
+def _compiled(kernel):
+    return kernel
+
+
+def _kernel_runner(compiled: bool):
+    """How a count's kernels run: compiled as they are, or ``interpreted`` (nothing to compile)."""
+    return _compiled if compiled else interpreted
 
 
 def _check(g: float, tau: float, margin: float) -> None:
@@ -102,19 +114,20 @@ def _plan_margin(P, Q, gains, alpha, tau_max, w_top):
             continue
         iv = head_intervals(Ps, Qs, g, alpha, tau_max, w_top)
         n_iv[i] = iv.shape[0]
-        intervals[i, : iv.shape[0]] = iv
+        for r in range(iv.shape[0]):  # element by element: a slice assignment compiles numba's shape-error message
+            intervals[i, r, 0], intervals[i, r, 1] = iv[r, 0], iv[r, 1]
         steps[i] = head_steps(Ps, Qs, g, alpha, iv)
         tail_total[i] = tail_levels(Ps, Qs, g, alpha, tail_data(Ps, Qs, g, alpha, w_top), tau_max)
     return intervals, n_iv, steps, tail_total
 
 
-def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float, tau_max: float):
+def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float, tau_max: float, run=_compiled):
     """``(w_top, intervals, n_intervals, steps, tail crossings)`` per gain; ``SizeLimitError`` if a count
-    cannot be held exactly."""
+    cannot be held exactly.  ``run``: how the kernels run (``_kernel_runner``)."""
     if 2.0 * margin * tau_max > EXP_TOP:  # e^{alpha tau} beyond a float: the count is astronomic
         limits.chart_count(math.inf, margin, tau_max)
-    w_top = float(tail_start(P, Q, float(margin)))
-    intervals, n_iv, steps, tail_total = _plan_margin(P, Q, gains, float(margin), float(tau_max), w_top)
+    w_top = float(run(tail_start)(P, Q, float(margin)))
+    intervals, n_iv, steps, tail_total = run(_plan_margin)(P, Q, gains, float(margin), float(tau_max), w_top)
     if gains.size:
         limits.chart_count(2.0 * float(tail_total.max()), margin, tau_max)
     return w_top, intervals, n_iv, steps, tail_total
@@ -131,17 +144,26 @@ def _trace_too_long(g: float, margin: float, budget: int) -> SizeLimitError:
     )
 
 
-def unstable_count(model: Model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> int:
-    """Number of characteristic roots with ``Re s >= -margin`` at gain ``g``, delay ``tau`` (s), by D-subdivision."""
+def unstable_count(
+    model: Model, p: np.ndarray, g: float, tau: float, margin: float = 0.0, *, compiled: bool = True
+) -> int:
+    """Number of characteristic roots with ``Re s >= -margin`` at gain ``g``, delay ``tau`` (s), by D-subdivision.
+
+    ``compiled=False`` runs the count in the interpreter (``core.interpret``): about 2 ms instead of
+    10 us, and nothing to compile, for a command that counts once.  A margin trace longer than
+    ``INTERPRETED_STEPS`` runs compiled either way.
+    """
     _check(g, tau, margin)
     P, Q = characteristic_polynomials(model, p)
-    check_gain_range(P, Q, g)
+    check_gain_range(P, Q, g, tau if margin == 0.0 else 0.0)  # a margin's count is bounded by its plan
+    run = _kernel_runner(compiled)
     if margin == 0.0:
-        return int(count_at(P, Q, float(g), float(tau)))
+        return int(run(count_at)(P, Q, float(g), float(tau)))
     gains = np.array([float(g)])
-    w_top, _, _, steps, _ = _margin_plan(P, Q, gains, float(margin), float(tau))
+    w_top, _, _, steps, _ = _margin_plan(P, Q, gains, float(margin), float(tau), run)
     limits.check_time(f"margin {margin:g} 1/s at gain {g:g}", float(steps[0]) * limits.SECONDS_PER_TRACE_STEP)
-    count = int(margin_count_at(P, Q, float(g), float(margin), float(tau), w_top, _budget(steps[0])))
+    trace = margin_count_at if steps[0] > INTERPRETED_STEPS else run(margin_count_at)
+    count = int(trace(P, Q, float(g), float(margin), float(tau), w_top, _budget(steps[0])))
     if count < 0:
         raise _trace_too_long(g, margin, _budget(steps[0]))
     return count

@@ -23,7 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from halfcar_sym.core import limits
 from halfcar_sym.core.errors import InputError, ModelError
+from halfcar_sym.core.interpret import interpreted
 from halfcar_sym.core.loader import Model
 from halfcar_sym.stability.polynomials import (
     derivative,
@@ -308,9 +310,10 @@ class Crossing:
         return (self.theta + TWO_PI * np.arange(k_max + 1)) / self.omega
 
 
-def check_gain_range(P: np.ndarray, Q: np.ndarray, gain: float) -> None:
-    """``InputError`` if the crossing polynomial ``|P|^2 - g^2 |Q|^2`` overflows float64 at ``|g| = |gain|``."""
-    pp, qq = crossing_polynomials(np.asarray(P, dtype=np.float64), np.asarray(Q, dtype=np.float64))
+def check_gain_range(P: np.ndarray, Q: np.ndarray, gain: float, tau: float = 0.0) -> None:
+    """``InputError`` if the crossing polynomial ``|P|^2 - g^2 |Q|^2`` overflows float64 at ``|g| = |gain|``;
+    ``SizeLimitError`` if a count at delay ``tau`` (s) may pass more crossings than a count holds exactly."""
+    pp, qq = interpreted(crossing_polynomials)(np.asarray(P, dtype=np.float64), np.asarray(Q, dtype=np.float64))
     with np.errstate(over="ignore", invalid="ignore"):
         c = pp - np.float64(gain) ** 2 * qq
     if not np.all(np.isfinite(c)):
@@ -331,6 +334,9 @@ def check_gain_range(P: np.ndarray, Q: np.ndarray, gain: float) -> None:
             f"gain {gain:g}: the crossing frequencies (up to about {math.exp(log_bound / 2):.3g} rad/s) are "
             "beyond what float64 can evaluate the crossing polynomial at"
         )
+    # each of the <= degree crossing frequencies w <= e^{log_bound / 2} passes w tau / (2 pi) + 1 times
+    crossings = degree * (math.exp(log_bound / 2.0) * tau / TWO_PI + 1.0)
+    limits.chart_count(P.shape[0] - 1 + 2.0 * crossings, 0.0, tau)
 
 
 def characteristic_polynomials(model: Model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -37,15 +37,19 @@ class Feasibility:
 
 
 def feasibility(
-    model: Model, p: np.ndarray, g: float, tau: float, margin: float = 0.0, *, strict: bool = False
+    model: Model, p: np.ndarray, g: float, tau: float, margin: float = 0.0, *, strict: bool = False,
+    compiled: bool = True,
 ) -> Feasibility:
-    """Both verdicts on ``(g, tau)`` with stability margin ``margin`` (1/s); ``strict``: raise if irreconcilable."""
+    """Both verdicts on ``(g, tau)`` with stability margin ``margin`` (1/s); ``strict``: raise if irreconcilable.
+
+    ``compiled=False``: the kernels run interpreted (one verdict, nothing to compile; ``core.interpret``).
+    """
     try:
-        res = roots.rightmost_roots(model, p, g, tau, count=2, margin=margin)
+        res = roots.rightmost_roots(model, p, g, tau, count=2, margin=margin, compiled=compiled)
     except ComputationError:
         if strict:
             raise
-        count = int(chart.unstable_count(model, p, g, tau, margin=margin))
+        count = int(chart.unstable_count(model, p, g, tau, margin=margin, compiled=compiled))
         abscissa, agree = math.nan, False
     else:
         count, abscissa, agree = res.counted, res.spectral_abscissa, True

@@ -41,6 +41,7 @@ import numpy as np
 from numba import njit
 
 from halfcar_sym.core.errors import ConvergenceError, DisagreementError, InputError, ModelError
+from halfcar_sym.core.interpret import InterpretedKernels, interpreted
 from halfcar_sym.core.loader import Model
 from halfcar_sym.stability import chart
 
@@ -195,12 +196,13 @@ def collocation_size(radius: float, tau: float) -> float:
     return math.ceil(RESOLUTION * phase) + SIZE_MIN if math.isfinite(phase) else math.inf
 
 
-def _radius(P: np.ndarray, Q: np.ndarray, g: float, tau: float, sigma: float) -> float:
-    """Bound on ``|s|`` for every root with ``Re s >= sigma`` (``|e^{-s tau}| <= e^{-sigma tau}`` there)."""
+def _radius(bound, P: np.ndarray, Q: np.ndarray, g: float, tau: float, sigma: float) -> float:
+    """Bound on ``|s|`` for every root with ``Re s >= sigma`` (``|e^{-s tau}| <= e^{-sigma tau}`` there);
+    ``bound``: ``modulus_bound``, compiled or interpreted."""
     exponent = -sigma * tau
     if exponent > 700.0:
         return math.inf
-    return float(modulus_bound(P, Q, abs(g) * math.exp(exponent)))
+    return float(bound(P, Q, abs(g) * math.exp(exponent)))
 
 
 def small_delay_line(P: np.ndarray, Q: np.ndarray, g: float, tau: float) -> float:
@@ -339,7 +341,8 @@ def _check_request(count: int, g: float, tau: float, margin: float) -> None:
 
 
 def rightmost_roots(
-    model: Model, p: np.ndarray, g: float, tau: float, count: int = 8, margin: float = 0.0, size_max: int | None = None
+    model: Model, p: np.ndarray, g: float, tau: float, count: int = 8, margin: float = 0.0, size_max: int | None = None,
+    *, compiled: bool = True,
 ) -> RootsResult:
     """The ``count`` rightmost characteristic roots at gain ``g`` and delay ``tau`` (s), checked by the exact count.
 
@@ -349,16 +352,19 @@ def rightmost_roots(
     until the roots found with ``Re s >= -margin`` are as many as the crossing count says.
     ``DisagreementError`` if no size up to ``size_max`` (default ``SIZE_MAX``) gets there,
     ``ConvergenceError`` if the listed roots left of ``-margin`` are not resolved by then.
+    ``compiled=False`` runs the kernels (count, bound, Newton) in the interpreter: a few ms more,
+    nothing to compile, for a command that asks once (``core.interpret``).
     """
     _check_request(count, g, tau, margin)
     g, tau, margin = float(g), float(tau), float(margin)
     top = SIZE_MAX if size_max is None else int(size_max)
-    k = model.kernels
+    k = model.kernels if compiled else InterpretedKernels(model.kernels)
+    bound = modulus_bound if compiled else interpreted(modulus_bound)
     a0, a1, _ = k.first_order(g, p)
     b, c = low_rank_factors(a1)
     if c.shape[0] > 1:
         raise ModelError(f"model {model.name}: the delayed coupling has rank {c.shape[0]}; only rank 1 is handled")
-    exact = int(chart.unstable_count(model, p, g, tau, margin))
+    exact = int(chart.unstable_count(model, p, g, tau, margin, compiled=compiled))
     if tau == 0.0 or c.shape[0] == 0:
         roots = _finite_spectrum(k, a0 + a1 if tau == 0.0 else a0, g, tau, p)
         return _result(roots, count, 0, "eigenvalues", -math.inf, exact, margin)
@@ -374,7 +380,7 @@ def rightmost_roots(
         roots = _limit_spectrum(k, a0 + a1, g, tau, p)
         if roots is not None and far < roots[-1].real and _agrees(roots, line, exact):
             return _result(roots, count, 0, "small-delay limit", far, exact, margin)
-    n_cheb = min(collocation_size(_radius(P, Q, g, tau, line), tau), top)
+    n_cheb = min(collocation_size(_radius(bound, P, Q, g, tau, line), tau), top)
     while True:
         try:
             eig = np.linalg.eigvals(generator_matrix(a0, b, c, tau, n_cheb))
@@ -383,7 +389,7 @@ def rightmost_roots(
         roots = _collocated(k, eig, g, tau, p, count, line)
         agrees = _agrees(roots, line, exact)
         last = roots[min(count, roots.size) - 1].real if roots.size else line
-        needed = collocation_size(_radius(P, Q, g, tau, last), tau) if last < line else 0
+        needed = collocation_size(_radius(bound, P, Q, g, tau, last), tau) if last < line else 0
         if agrees and roots.size >= count and n_cheb >= needed:
             return _result(roots, count, n_cheb, "collocation", roots[count - 1].real, exact, margin)
         if n_cheb >= top:

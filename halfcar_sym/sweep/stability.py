@@ -43,10 +43,11 @@ def _chunk(Ps, Qs, g, tau, delay_max, ok, abscissa, frequency, count, bound, n0,
         if n_ev + m > ev_t.shape[0]:
             size = max(2 * ev_t.shape[0], n_ev + m)
             new_t, new_c = np.empty(size), np.empty(size, dtype=np.int64)
-            new_t[:n_ev], new_c[:n_ev] = ev_t[:n_ev], ev_c[:n_ev]
+            for k in range(n_ev):  # element by element: a slice assignment compiles numba's shape-error message
+                new_t[k], new_c[k] = ev_t[k], ev_c[k]
             ev_t, ev_c = new_t, new_c
-        ev_t[n_ev : n_ev + m] = taus
-        ev_c[n_ev : n_ev + m] = changes
+        for k in range(m):
+            ev_t[n_ev + k], ev_c[n_ev + k] = taus[k], changes[k]
         n_ev += m
         starts[i + 1] = n_ev
         ok[i], abscissa[i], frequency[i] = verified_abscissa(P, Q, g, tau, count[i])
@@ -84,7 +85,8 @@ def _chunk_intervals(n0, starts, ev_t, ev_c, tau, delay_max, lo, hi):
     for i in range(n):
         rows = _intervals(n0[i], ev_t[starts[i] : starts[i + 1]], ev_c[starts[i] : starts[i + 1]], 0.0, delay_max)
         k = rows.shape[0]
-        values[offsets[i] : offsets[i] + k] = rows
+        for r in range(k):  # element by element (no shape-error message to compile)
+            values[offsets[i] + r, 0], values[offsets[i] + r, 1] = rows[r, 0], rows[r, 1]
         offsets[i + 1] = offsets[i] + k
         lo[i], hi[i] = _holding(rows, tau, delay_max)
     return values[: offsets[n]], offsets

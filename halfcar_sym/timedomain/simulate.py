@@ -225,7 +225,7 @@ def compare(model: Model, p: np.ndarray, g: float, tau: float, t_end: float, for
         limits.simulation(sample_count(t_end, rate), 0, runs, name=f"rate {rate:g} Hz over {t_end:g} s, {runs} runs")
         check_steps(model, p, g, tau, t_end, omega, max_step)
     if verdict is None:
-        verdict = feasibility(model, p, g, tau)
+        verdict = feasibility(model, p, g, tau, compiled=False)
     controlled = simulate(model, p, g, tau, t_end, force, omega, rate, bound=bound, max_step=max_step)
     base = simulate(model, p, 0.0, 0.0, t_end, force, omega, rate, bound=bound, max_step=max_step) if passive else None
     return Comparison(controlled, base, verdict)

@@ -1,0 +1,126 @@
+"""Kernels run interpreted (``core.interpret``): the same numbers as compiled, and nothing compiled.
+
+A command that counts once runs the count in the interpreter (issue 15, cold
+start).  The compiled kernel is the reference here: the interpreted run is the
+same source, so the counts must be equal and the roots equal to rounding.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numba import njit
+
+from halfcar_sym import load_model
+from halfcar_sym.core.interpret import InterpretedKernels, interpreted, is_kernel
+from halfcar_sym.stability import chart
+from halfcar_sym.stability.crossing import characteristic_polynomials, count_at
+from halfcar_sym.stability.feasibility import feasibility
+from halfcar_sym.stability.roots import modulus_bound, rightmost_roots
+
+HALFCAR = load_model("halfcar")
+P_HALFCAR = HALFCAR.parameters()
+
+
+@njit(cache=False)
+def _divide(a, b):
+    return a[0] / b[0]
+
+
+def test_an_interpreted_kernel_is_plain_python_and_leaves_the_kernel_compiled() -> None:
+    run = interpreted(count_at)
+    assert is_kernel(count_at) and not is_kernel(run)
+    assert interpreted(len) is len  # a plain function passes through
+    P, Q = characteristic_polynomials(HALFCAR, P_HALFCAR)
+    run(P, Q, -155000.0, 0.02)
+    assert is_kernel(count_at.py_func.__globals__["crossing_table"])  # the module's own callees untouched
+
+
+def test_division_by_zero_raises_interpreted_as_compiled() -> None:
+    with pytest.raises(ZeroDivisionError):
+        _divide(np.array([1.0]), np.array([0.0]))
+    with pytest.raises(FloatingPointError):
+        interpreted(_divide)(np.array([1.0]), np.array([0.0]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(g=st.floats(-4e5, 4e5, allow_nan=False), tau=st.floats(0.0, 0.3, allow_nan=False))
+def test_interpreted_count_equals_the_compiled_count(g: float, tau: float) -> None:
+    P, Q = characteristic_polynomials(HALFCAR, P_HALFCAR)
+    assert interpreted(count_at)(P, Q, g, tau) == count_at(P, Q, g, tau)
+
+
+@pytest.mark.parametrize("G", [0.0, 1.0, 155000.0, 1e9])
+def test_interpreted_modulus_bound_equals_the_compiled_one(G: float) -> None:
+    P, Q = characteristic_polynomials(HALFCAR, P_HALFCAR)
+    assert interpreted(modulus_bound)(P, Q, G) == modulus_bound(P, Q, G)
+
+
+@pytest.mark.parametrize("name, g, tau", [("halfcar", -155000.0, 0.02), ("halfcar", -60000.0, 0.08),
+                                          ("halfcar-paper", -155000.0, 0.02), ("delayed-resonator", 5102.18, 0.0125)])
+def test_interpreted_roots_and_verdict_equal_the_compiled_ones(name: str, g: float, tau: float) -> None:
+    model = load_model(name)
+    p = model.parameters()
+    a = rightmost_roots(model, p, g, tau, count=4)
+    b = rightmost_roots(model, p, g, tau, count=4, compiled=False)
+    assert b.counted == a.counted and b.discretisation == a.discretisation and b.stable == a.stable
+    np.testing.assert_allclose(b.roots, a.roots, rtol=1e-12, atol=1e-12)
+    assert feasibility(model, p, g, tau, compiled=False) == feasibility(model, p, g, tau)
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.5])
+def test_interpreted_unstable_count_with_a_margin_equals_the_compiled_one(margin: float) -> None:
+    for g, tau in [(-155000.0, 0.02), (-120000.0, 0.03), (50000.0, 0.1)]:
+        assert (chart.unstable_count(HALFCAR, P_HALFCAR, g, tau, margin, compiled=False)
+                == chart.unstable_count(HALFCAR, P_HALFCAR, g, tau, margin))
+
+
+def test_interpreted_kernels_of_a_model_run_its_kernels_interpreted() -> None:
+    k = InterpretedKernels(HALFCAR.kernels)
+    assert not is_kernel(k.char_det_ds) and k.GAIN_UNIT == HALFCAR.kernels.GAIN_UNIT
+    s = complex(-1.0, 30.0)
+    assert k.char_det_ds(s, -1e5, 0.02, P_HALFCAR) == HALFCAR.kernels.char_det_ds(s, -1e5, 0.02, P_HALFCAR)
+
+
+PROBE = r"""
+import json, sys
+from numba.core import event
+
+compiled = []
+
+
+class Listener(event.Listener):
+    def on_start(self, ev):
+        f = ev.data["dispatcher"].py_func
+        compiled.append(f"{f.__module__}.{f.__qualname__}")
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", Listener())
+from halfcar_sym import load_model
+from halfcar_sym.stability.feasibility import feasibility
+
+m = load_model("halfcar")
+v = feasibility(m, m.parameters(), -155000.0, 0.02, compiled=False)
+json.dump({"compiled": compiled, "count": v.unstable_count}, sys.stdout)
+"""
+
+
+def test_a_verdict_run_interpreted_compiles_nothing(tmp_path) -> None:
+    """From an empty numba cache: both verdicts on one point, nothing compiled (the paper's optimum: one real root
+    at Re s = 1.048 1/s)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    res = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, env=env, cwd=tmp_path,
+                         check=True)
+    out = json.loads(res.stdout)
+    assert out["count"] == chart.unstable_count(HALFCAR, P_HALFCAR, -155000.0, 0.02) == 1
+    assert out["compiled"] == []
