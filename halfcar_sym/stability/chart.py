@@ -23,6 +23,7 @@ Gains in the model's gain unit, delays in s, margin in 1/s.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -121,12 +122,19 @@ def _plan_margin(P, Q, gains, alpha, tau_max, w_top):
     return intervals, n_iv, steps, tail_total
 
 
+@functools.lru_cache(maxsize=256)
+def _tail_start(P: bytes, Q: bytes, margin: float) -> float:
+    """``tail_start`` of the float64 coefficient bytes ``P``, ``Q`` (memoised: one car, thousands of counts)."""
+    return float(tail_start(np.frombuffer(P).copy(), np.frombuffer(Q).copy(), margin))  # writable: one signature
+
+
 def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float, tau_max: float, run=_compiled):
     """``(w_top, intervals, n_intervals, steps, tail crossings)`` per gain; ``SizeLimitError`` if a count
     cannot be held exactly.  ``run``: how the kernels run (``_kernel_runner``)."""
     if 2.0 * margin * tau_max > EXP_TOP:  # e^{alpha tau} beyond a float: the count is astronomic
         limits.chart_count(math.inf, margin, tau_max)
-    w_top = float(run(tail_start)(P, Q, float(margin)))
+    w_top = _tail_start(P.tobytes(), Q.tobytes(), float(margin)) if run is _compiled else float(
+        run(tail_start)(P, Q, float(margin)))
     intervals, n_iv, steps, tail_total = run(_plan_margin)(P, Q, gains, float(margin), float(tau_max), w_top)
     if gains.size:
         limits.chart_count(2.0 * float(tail_total.max()), margin, tau_max)

@@ -17,6 +17,7 @@ model's gain unit.
 from __future__ import annotations
 
 import cmath
+import functools
 import math
 from dataclasses import dataclass
 
@@ -310,25 +311,35 @@ class Crossing:
         return (self.theta + TWO_PI * np.arange(k_max + 1)) / self.omega
 
 
+@functools.lru_cache(maxsize=256)
+def _crossing_terms(P: bytes, Q: bytes) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``crossing_polynomials`` of the float64 coefficient bytes ``P``, ``Q``, as tuples (memoised: a search asks
+    for the same car thousands of times)."""
+    pp, qq = interpreted(crossing_polynomials)(np.frombuffer(P), np.frombuffer(Q))
+    return tuple(float(x) for x in pp), tuple(float(x) for x in qq)
+
+
 def check_gain_range(P: np.ndarray, Q: np.ndarray, gain: float, tau: float = 0.0) -> None:
     """``InputError`` if the crossing polynomial ``|P|^2 - g^2 |Q|^2`` overflows float64 at ``|g| = |gain|``;
     ``SizeLimitError`` if a count at delay ``tau`` (s) may pass more crossings than a count holds exactly."""
-    pp, qq = interpreted(crossing_polynomials)(np.asarray(P, dtype=np.float64), np.asarray(Q, dtype=np.float64))
-    with np.errstate(over="ignore", invalid="ignore"):
-        c = pp - np.float64(gain) ** 2 * qq
-    if not np.all(np.isfinite(c)):
+    pp, qq = _crossing_terms(np.ascontiguousarray(P, dtype=np.float64).tobytes(),
+                             np.ascontiguousarray(Q, dtype=np.float64).tobytes())
+    g2 = float(gain) * float(gain)
+    c = [a - g2 * b for a, b in zip(pp, qq)]
+    if not all(math.isfinite(x) for x in c):
         raise InputError(f"gain {gain:g}: the crossing polynomial |P|^2 - g^2 |Q|^2 overflows float64 at this gain")
     # Fujiwara's bound on its roots x = w^2: evaluating it up there must not overflow either
-    nz = np.flatnonzero(c)
-    if nz.size < 2:
+    nz = [i for i, x in enumerate(c) if x != 0.0]
+    if len(nz) < 2:
         return
-    lead, rest = c[nz[0]], c[nz[0] + 1 :]
-    k = np.arange(1, rest.size + 1, dtype=np.float64)
-    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        ratios = np.abs(rest / lead)
-        ratios[-1] /= 2.0
-        log_bound = math.log(2.0) + float(np.max(np.where(ratios > 0, np.log(ratios) / k, -np.inf)))
-    degree = rest.size
+    lead, rest = c[nz[0]], c[nz[0] + 1:]
+    ratios = [abs(x / lead) for x in rest]
+    ratios[-1] /= 2.0
+    logs = [math.log(r) / k for k, r in enumerate(ratios, start=1) if r > 0.0]
+    if not logs:
+        return
+    log_bound = math.log(2.0) + max(logs)
+    degree = len(rest)
     if degree * max(log_bound, 0.0) + math.log(abs(lead)) > 700.0:
         raise InputError(
             f"gain {gain:g}: the crossing frequencies (up to about {math.exp(log_bound / 2):.3g} rad/s) are "
@@ -336,7 +347,7 @@ def check_gain_range(P: np.ndarray, Q: np.ndarray, gain: float, tau: float = 0.0
         )
     # each of the <= degree crossing frequencies w <= e^{log_bound / 2} passes w tau / (2 pi) + 1 times
     crossings = degree * (math.exp(log_bound / 2.0) * tau / TWO_PI + 1.0)
-    limits.chart_count(P.shape[0] - 1 + 2.0 * crossings, 0.0, tau)
+    limits.chart_count(len(P) - 1 + 2.0 * crossings, 0.0, tau)
 
 
 def characteristic_polynomials(model: Model, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
