@@ -119,3 +119,37 @@ def test_polynomial_helpers():
         )
     found, mult = real_roots(np.poly([1.0, 1.0, 3.0]), 0.0, 10.0)
     assert np.allclose(found, [1.0, 3.0]) and list(mult) == [2, 1]
+
+
+@pytest.mark.parametrize("roots, unstable", [
+    ([1j, -1j], 2),  # s^2 + 1: the pair on the axis counts
+    ([0.0, -1.0], 1),  # s (s + 1)
+    ([0.0, 0.0, 0.0], 3),  # s^3
+    ([2j, -2j, 2j, -2j, -1.0], 4),  # (s^2 + 4)^2 (s + 1): a double pair on the axis
+    ([1j, -1j, -2.0], 2),
+    ([1.0, -1.0], 1),  # s^2 - 1: symmetric about the origin, one root right
+    ([(1 + 1j) / 2**0.5, (1 - 1j) / 2**0.5, (-1 + 1j) / 2**0.5, (-1 - 1j) / 2**0.5], 2),  # s^4 + 1
+    ([1.0, -1.0, 1j, -1j], 3),  # s^4 - 1
+    ([-1.0, -1.0, -1.0], 0),
+])
+def test_routh_count_of_singular_arrays_counts_roots_on_the_axis(roots, unstable: int) -> None:
+    """Routh arrays with a vanishing first-column entry, against the roots they are built from."""
+    c = np.real(np.poly(roots))
+    assert routh_count(c) == unstable
+    assert routh_count(-3.0 * c) == unstable  # the leading sign does not matter
+
+
+def test_routh_count_with_random_pairs_on_the_axis() -> None:
+    """Products of simple pairs on the axis (integer frequencies) and integer roots off it, all exact in
+    float64, times a power of two: the count is the roots right of the axis plus those on it."""
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        scale = 2.0 ** int(rng.integers(-4, 5))
+        freqs = rng.choice([1, 2, 3], size=int(rng.integers(1, 3)), replace=False)  # simple pairs
+        on = [w * s * scale for w in freqs for s in (1j, -1j)]
+        off = []
+        for _ in range(int(rng.integers(0, 3))):
+            re, im = float(rng.choice([-2, -1, 1, 2])) * scale, float(rng.integers(0, 3)) * scale
+            off += [complex(re, im), complex(re, -im)] if im else [complex(re, 0.0)]
+        c = np.real(np.poly(on + off))
+        assert routh_count(c) == len(on) + sum(z.real > 0 for z in off), (on, off)

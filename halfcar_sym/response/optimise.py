@@ -460,9 +460,10 @@ class _Search:
     def verify(self, candidate: Candidate) -> Feasibility:
         """Both feasibility verdicts at a candidate, and (with limits) every limit met there."""
         self.log.verifications += 1
-        verdict = feasibility(self.model, self.p, candidate.gain, candidate.delay, margin=self.settings.margin)
+        margin = self.settings.margin  # a few verifications a search: interpreted, nothing more to compile
+        verdict = feasibility(self.model, self.p, candidate.gain, candidate.delay, margin=margin, compiled=False)
         if verdict.feasible and self.cars is not None and not all(
-                feasibility(self.model, car, candidate.gain, candidate.delay, margin=self.settings.margin).feasible
+                feasibility(self.model, car, candidate.gain, candidate.delay, margin=margin, compiled=False).feasible
                 for car in self.cars):
             return dataclasses.replace(verdict, feasible=False)
         if verdict.feasible and self.constraints is not None:
@@ -636,7 +637,7 @@ def optimise(
 
 def evaluate_point(model: Model, p: np.ndarray, J: Objective, g: float, tau: float, margin: float) -> PointReport:
     """``J`` and both feasibility verdicts at ``(g, tau)``."""
-    v = feasibility(model, p, g, tau, margin=margin)
+    v = feasibility(model, p, g, tau, margin=margin, compiled=False)
     return PointReport(
         gain=float(g),
         delay=float(tau),

@@ -125,7 +125,7 @@ def _plan_margin(P, Q, gains, alpha, tau_max, w_top):
 @functools.lru_cache(maxsize=256)
 def _tail_start(P: bytes, Q: bytes, margin: float) -> float:
     """``tail_start`` of the float64 coefficient bytes ``P``, ``Q`` (memoised: one car, thousands of counts)."""
-    return float(tail_start(np.frombuffer(P).copy(), np.frombuffer(Q).copy(), margin))  # writable: one signature
+    return float(tail_start(np.frombuffer(P), np.frombuffer(Q), margin))
 
 
 def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float, tau_max: float, run=_compiled):

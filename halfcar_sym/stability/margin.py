@@ -52,7 +52,6 @@ from halfcar_sym.stability.polynomials import (
     real_roots,
     routh_count,
     shift,
-    trim,
 )
 from halfcar_sym.stability.sorting import sort_in_place
 
@@ -65,25 +64,23 @@ EXP_TOP = 700.0
 TAIL_W, TAIL_TAU, TAIL_K, TAIL_ARG, TAIL_RE, TAIL_IM = range(6)
 
 
-@njit(cache=True)
-def _roots(c):
+def _roots(c: np.ndarray) -> np.ndarray:
     """Complex roots of ``c`` (companion eigenvalues; none for a constant)."""
-    c = trim(c)
+    c = np.trim_zeros(np.asarray(c, dtype=np.float64), "f")
     n = c.shape[0] - 1
     if n < 1:
         return np.empty(0, dtype=np.complex128)
     comp = np.zeros((n, n), dtype=np.complex128)
-    for k in range(n):
-        comp[0, k] = -c[k + 1] / c[0]
-    for k in range(1, n):
-        comp[k, k - 1] = 1.0
+    comp[0] = -c[1:] / c[0]
+    comp[np.arange(1, n), np.arange(n - 1)] = 1.0
     return np.linalg.eigvals(comp)
 
 
-@njit(cache=True)
-def tail_start(P, Q, alpha):
+def tail_start(P: np.ndarray, Q: np.ndarray, alpha: float) -> float:
     """``W`` (rad/s): for ``w >= W`` on ``s = -alpha + i w``, ``|R|`` grows, ``H' > 0`` where ``|R| >= 1``,
-    and ``arg R`` turns by less than ``pi / 2`` in all.  Depends on ``P``, ``Q`` and ``alpha`` only."""
+    and ``arg R`` turns by less than ``pi / 2`` in all.  Depends on ``P``, ``Q`` and ``alpha`` only.
+
+    Plain numpy: it runs once per polynomial pair (``chart._tail_start`` keeps it), not per gain."""
     rp = _roots(P)
     rq = _roots(Q)
     n = rp.shape[0]

@@ -12,10 +12,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from halfcar_sym.core.errors import ConvergenceError
 from halfcar_sym.runtime import horner as horner  # the one Horner loop, shared with the generated modules
 
 #: |value| at a critical point below this times the sum of |terms| counts as a double root.
 DOUBLE_ROOT = 1e-12
+#: A Routh first-column entry below this (relative to the terms it is the difference of) has cancelled.
+ROUTH_CANCEL = 1e-9
+#: A singular Routh array is taken again for ``c(s - eps)``, ``eps = AXIS_SHIFT (1 + root bound)``, raised
+#: tenfold up to ``SHIFT_TRIES`` times: roots within about 1e-8 (relative) of the axis count as on it.
+AXIS_SHIFT = 1e-8
+SHIFT_TRIES = 4
 
 
 
@@ -224,40 +231,10 @@ def real_roots(c, lo, hi):
 
 
 @njit(cache=True)
-def _eig_count(c, margin_tol):
-    """Roots of ``c`` with ``Re >= -margin_tol (1 + |root|)`` by the companion matrix (fallback of ``routh_count``)."""
-    c = trim(c)
+def _routh_changes(c):
+    """Sign changes in the first column of the Routh array of ``c`` (trimmed, degree >= 1, ``c[-1] != 0``);
+    -1 if an entry of that column vanishes or cancels to rounding level."""
     n = c.shape[0] - 1
-    if n == 0:
-        return 0
-    comp = np.zeros((n, n))
-    for k in range(n):
-        comp[0, k] = -c[k + 1] / c[0]
-    for k in range(1, n):
-        comp[k, k - 1] = 1.0
-    eig = np.linalg.eigvals(comp.astype(np.complex128))
-    count = 0
-    for z in eig:
-        if z.real >= -margin_tol * (1.0 + abs(z)):
-            count += 1
-    return count
-
-
-@njit(cache=True)
-def routh_count(c):
-    """Number of roots of ``c`` with ``Re s >= 0`` (leading coefficient non-zero).
-
-    Sign changes in the first column of the Routh array; if an entry of that
-    column vanishes (or cancels to rounding level) the roots on or near the
-    imaginary axis are counted from the companion-matrix eigenvalues instead,
-    those within 1e-9 (relative) of the axis counting as unstable.
-    """
-    c = trim(c)
-    n = c.shape[0] - 1
-    if n == 0:
-        return 0
-    if c[-1] == 0.0:
-        return _eig_count(c, 1e-9)
     width = n // 2 + 1
     prev = np.zeros(width)
     cur = np.zeros(width)
@@ -271,7 +248,7 @@ def routh_count(c):
     for _row in range(n):
         pivot = cur[0]
         if pivot == 0.0:
-            return _eig_count(c, 1e-9)
+            return -1
         if (pivot > 0.0) != (first_prev > 0.0):
             changes += 1
         nxt = np.zeros(width)
@@ -279,10 +256,38 @@ def routh_count(c):
             a = pivot * prev[j + 1]
             b = first_prev * cur[j + 1]
             value = (a - b) / pivot
-            if j == 0 and _row < n - 1 and abs(value) <= 1e-9 * (abs(a) + abs(b)) / abs(pivot):
-                return _eig_count(c, 1e-9)
+            if j == 0 and _row < n - 1 and abs(value) <= ROUTH_CANCEL * (abs(a) + abs(b)) / abs(pivot):
+                return -1
             nxt[j] = value
         prev = cur
         cur = nxt
         first_prev = pivot
     return changes
+
+
+@njit(cache=True)
+def routh_count(c):
+    """Number of roots of ``c`` with ``Re s >= 0`` (leading coefficient non-zero).
+
+    Sign changes in the first column of the Routh array.  If an entry of that
+    column vanishes or cancels to rounding level (roots on or within rounding of
+    the imaginary axis, or placed symmetrically about the origin), the array of
+    ``c(s - eps)`` is used instead, ``eps = AXIS_SHIFT (1 + R)`` with ``R``
+    Fujiwara's root bound (raised tenfold until its array is regular): every root
+    with ``Re s > -eps``, those on the axis included, counts as unstable.
+    """
+    c = trim(c)
+    n = c.shape[0] - 1
+    if n == 0:
+        return 0
+    if c[-1] != 0.0:
+        changes = _routh_changes(c)
+        if changes >= 0:
+            return changes
+    eps = AXIS_SHIFT * (1.0 + root_bound(c))
+    for _ in range(SHIFT_TRIES):
+        changes = _routh_changes(shift(c, -eps))  # roots z + eps
+        if changes >= 0:
+            return changes
+        eps *= 10.0
+    raise ConvergenceError("Routh count: the Routh array stays singular under shifts of the imaginary axis")
