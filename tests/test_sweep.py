@@ -658,3 +658,20 @@ def test_a_model_file_reaches_workers_that_do_not_have_it(client, tmp_path):
     assert json.loads(res.stdout)["stable_probability"] == json.loads(serial.stdout)["stable_probability"]
     manifest = json.loads((tmp_path / "dist" / "sweep.json").read_text())
     assert manifest["model"].startswith("cached:sweep_oscillator-")
+
+
+def test_early_warm_up_compiles_the_chunk_kernels_on_every_worker(client):
+    """``start_warming`` (what ``sweep`` does while the driver looks for the nominal optimum): one task per
+    worker, each leaving the stability kernel compiled in that worker (any point: compilation is by type)."""
+    from halfcar_sym.sweep.cluster import WarmKernels, start_warming
+
+    futures = start_warming(client, WarmKernels("halfcar", "stability", 0.0, 0.0, 0.2))
+    assert len(futures) == len(client.nthreads())
+    assert [f.result(timeout=120) for f in futures] == [None] * len(futures)
+
+    def compiled_signatures() -> int:
+        from halfcar_sym.sweep.stability import _chunk
+
+        return len(_chunk.signatures)
+
+    assert all(n >= 1 for n in client.run(compiled_signatures).values())

@@ -44,8 +44,16 @@ def _imports(fmt: str, distributed: bool) -> None:
                 raise CliError(f"{module} is not installed: pip install 'halfcar-sym[sweep]'{hint}") from None
 
 
-def build_config(args: argparse.Namespace):
-    """The ``SweepConfig`` the options ask for (the nominal optimum is computed if no ``--gain``)."""
+def needs_optimum(args: argparse.Namespace) -> bool:
+    """Whether the sweep's point is the nominal optimum, still to be found (no ``--gain``/``--control``)."""
+    return args.analysis == "stability" and not controls.given(args)
+
+
+def build_config(args: argparse.Namespace, before_optimum=None):
+    """The ``SweepConfig`` the options ask for (the nominal optimum is computed if no ``--gain``).
+
+    ``before_optimum(model_reference)`` is called when every option has been checked and the optimum is
+    about to be searched for (the workers start their warm-up then)."""
     from halfcar_sym.core import limits
     from halfcar_sym.response.objective import ObjectiveSpec
     from halfcar_sym.sweep.run import SweepConfig, nominal_optimum
@@ -69,6 +77,8 @@ def build_config(args: argparse.Namespace):
     else:
         from halfcar_sym.response.optimise import NoFeasiblePoint
 
+        if before_optimum is not None:
+            before_optimum(model_reference(args, model))
         try:
             gain, delay = nominal_optimum(model, p, objective)
         except NoFeasiblePoint as exc:
@@ -125,21 +135,33 @@ def run(args: argparse.Namespace) -> int:
     from halfcar_sym.core.io import Progress
 
     _imports(args.format, distributed=True)
-    config = build_config(args)
-    from halfcar_sym.sweep.cluster import SchedulerUnreachable, WorkerSetupError, connect
-    from halfcar_sym.sweep.run import check_folder, run_sweep
+    from halfcar_sym.sweep.cluster import SchedulerUnreachable, WarmKernels, WorkerSetupError, connect, start_warming
+    from halfcar_sym.sweep.run import check_folder, module_text, run_sweep
 
-    if args.out is not None:
+    config = None if needs_optimum(args) else build_config(args)
+    if config is not None and args.out is not None:
         check_folder(args.out, config)
-    bar = Progress(config.n_chunks, "sweep", enabled=sys.stderr.isatty())
+    bar = None
     try:
         with connect(args.workers, args.scheduler, args.connect_timeout) as client:
+            if config is None:  # the optimum takes seconds: the workers compile their kernels meanwhile
+                warming: list = []
+
+                def warm(model: str) -> None:
+                    warming.extend(start_warming(client, WarmKernels(model, args.analysis, 0.0, 0.0,
+                                                                     DEFAULT_DELAY_MAX, module_text(model))))
+
+                config = build_config(args, before_optimum=warm)
+                if args.out is not None:
+                    check_folder(args.out, config)
+            bar = Progress(config.n_chunks, "sweep", enabled=sys.stderr.isatty())
             result = run_sweep(config, args.out, client, progress=lambda done, total: bar.update(done),
                                shared_folder=args.scheduler is None)  # a LocalCluster shares this machine's disk
     except (SchedulerUnreachable, WorkerSetupError) as exc:
         raise CliError(str(exc)) from None
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     summary = dict(result.summary)
     summary["out"] = str(args.out) if args.out is not None else None
     if args.json:

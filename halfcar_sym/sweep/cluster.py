@@ -156,6 +156,17 @@ def warm_workers(client: Client, plugin: WarmKernels) -> None:
         ) from None
 
 
+def start_warming(client: Client, plugin: WarmKernels) -> list:
+    """Start ``plugin``'s warm-up on every worker now, as one task each, and return at once (the futures).
+
+    For the seconds this process spends before the sweep (the nominal optimum): the workers compile or
+    load the kernels meanwhile, so the plugin's own warm-up finds them ready.  Compilation depends on the
+    argument types only, so any point will do.  A failure here is left to the plugin to report.
+    """
+    workers = list(client.scheduler_info().get("workers", {}))
+    return [client.submit(plugin.setup, workers=[w], allow_other_workers=False, pure=False) for w in workers]
+
+
 def unwarm_workers(client: Client) -> None:
     """Remove the warm-up plugin again (a cluster that was there before is left as it was found)."""
     with contextlib.suppress(Exception):
@@ -218,6 +229,7 @@ __all__ = [
     "connect",
     "map_chunks",
     "total_threads",
+    "start_warming",
     "unwarm_workers",
     "warm_workers",
 ]
