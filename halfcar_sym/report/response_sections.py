@@ -40,7 +40,7 @@ def optimum_section(ctx: Context) -> str:
         ])
     best = ctx.optima["peak"]
     pp = best.reference_point
-    roots = rightmost_roots(ctx.model, ctx.p, paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY)
+    roots = rightmost_roots(ctx.model, ctx.p, paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY, compiled=False)
     z = roots.rightmost
     near = [
         n for n, r in ctx.optima.items()

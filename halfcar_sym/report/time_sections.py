@@ -41,7 +41,7 @@ def _scenarios(ctx: Context) -> tuple[list[tuple[str, str, float, float]], list[
         r = ctx.optima[norm]
         points.append((f"our optimum ({norm} norm)", f"our-optimum-{norm}", r.gain, r.delay))
     scenarios = [(label, compare(ctx.model, ctx.p, g, tau, paper.T_END, paper.FORCE, paper.OMEGA,
-                                 verdict=feasibility(ctx.model, ctx.p, g, tau)))
+                                 verdict=feasibility(ctx.model, ctx.p, g, tau, compiled=False)))
                  for label, _, g, tau in points]
     return points, scenarios
 

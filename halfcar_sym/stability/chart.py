@@ -659,7 +659,7 @@ def chart(
         counts = np.empty_like(out.counts)
         counts[:, order] = out.counts
     if margin == 0.0:
-        di_gain, di_freq = (float(v) for v in delay_independent_bound(P, Q))
+        di_gain, di_freq = (float(v) for v in interpreted(delay_independent_bound)(P, Q))  # once a chart
     else:
         di_gain = di_freq = None
     _check_totals(gains, out.totals, margin, float(sorted_delays[-1]) if delays.size else 0.0)

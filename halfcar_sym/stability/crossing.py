@@ -388,7 +388,7 @@ def delay_independent_gain(model: Model, p: np.ndarray) -> tuple[float, float]:
     The frequency is 0 when the infimum is the limit ``w -> 0`` (``|P(0)/Q(0)|``).
     """
     P, Q = characteristic_polynomials(model, p)
-    value, w = delay_independent_bound(P, Q)
+    value, w = interpreted(delay_independent_bound)(P, Q)  # once per analysis: nothing to compile
     return float(value), float(w)
 
 

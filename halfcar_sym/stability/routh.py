@@ -43,6 +43,7 @@ import numpy as np
 from numpy.polynomial import polynomial as npoly
 
 from halfcar_sym.core.errors import ComputationError, InputError, ModelError
+from halfcar_sym.core.interpret import interpreted
 from halfcar_sym.core.loader import Model
 from halfcar_sym.core.ranges import range_error
 from halfcar_sym.stability.polynomials import real_roots, root_bound
@@ -250,9 +251,9 @@ def _real_roots_ascending(c: np.ndarray) -> np.ndarray:
         return np.empty(0)
     if c.size == 2:  # a linear condition: its root exactly rounded (a0 and a_n)
         return np.array([-c[0] / c[1] + 0.0])
-    desc = c[::-1].copy()
-    bound = root_bound(desc) * 1.0000001 + 1e-300
-    roots, _ = real_roots(desc, -bound, bound)
+    desc = c[::-1].copy()  # a few polynomials per analysis: interpreted, nothing to compile
+    bound = interpreted(root_bound)(desc) * 1.0000001 + 1e-300
+    roots, _ = interpreted(real_roots)(desc, -bound, bound)
     return np.asarray(roots)
 
 
