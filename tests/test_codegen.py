@@ -137,16 +137,26 @@ def _generate(out: Path, seed: str) -> None:
     subprocess.run([sys.executable, "-m", "halfcar_sym.codegen", str(out)], check=True, env=env, capture_output=True)
 
 
-def test_generation_is_deterministic_and_in_sync(tmp_path):
-    """Two generations (different hash seeds) give identical bytes, equal to the committed generated/."""
-    _generate(tmp_path / "a", "1")
-    _generate(tmp_path / "b", "2")
+def _same_as_committed(out: Path) -> None:
     files = sorted(p.name for p in (ROOT / "generated").glob("*.py"))
-    assert files == sorted(p.name for p in (tmp_path / "a").glob("*.py"))
-    match, mismatch, errors = filecmp.cmpfiles(tmp_path / "a", tmp_path / "b", files, shallow=False)
-    assert mismatch == [] and errors == []
-    match, mismatch, errors = filecmp.cmpfiles(tmp_path / "a", ROOT / "generated", files, shallow=False)
+    assert files == sorted(p.name for p in out.glob("*.py"))
+    match, mismatch, errors = filecmp.cmpfiles(out, ROOT / "generated", files, shallow=False)
     assert mismatch == [] and errors == [], f"generated/ is out of sync ({mismatch}): run `make generate`"
+
+
+def test_generation_is_in_sync(tmp_path):
+    """A generation with hash seed 1 gives the committed generated/ byte for byte (``make generate`` ran with a
+    random seed, so this is already a second seed; CI's own ``make generate`` is a third)."""
+    _generate(tmp_path / "a", "1")
+    _same_as_committed(tmp_path / "a")
+
+
+@pytest.mark.slow
+def test_generation_is_deterministic_across_hash_seeds(tmp_path):
+    """Two more hash seeds, both equal to the committed files."""
+    for seed in ("2", "12345"):
+        _generate(tmp_path / seed, seed)
+        _same_as_committed(tmp_path / seed)
 
 
 def test_generated_modules_import_only_numpy_numba_and_the_runtime():

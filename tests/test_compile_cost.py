@@ -58,15 +58,17 @@ json.dump(compiled, sys.stdout)
 
 @pytest.mark.slow
 def test_cold_commands_compile_no_string_formatting_sorting_or_margin_kernels(tmp_path) -> None:
-    """Slice assignment (numba's shape-error message), np.sort/np.argsort and an unused margin branch each
-    cost seconds on a cold cache; none of them is compiled by the margin-0 analyses."""
+    """Slice assignment (numba's shape-error message), np.sort/np.argsort, LAPACK's eigenvalues (``routh_count``
+    needs none) and an unused margin branch each cost seconds on a cold cache; none of them is compiled by the
+    margin-0 analyses."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     res = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, env=env, cwd=tmp_path,
                          check=True)
     compiled = json.loads(res.stdout)
     assert "halfcar_sym.stability.chart._axis_block" in compiled  # the probe did compile, from empty
     unwanted = [name for name in compiled if name.startswith(("numba.cpython.unicode", "numba.misc.quicksort",
-                                                              "numba.misc.mergesort", "halfcar_sym.stability.margin"))]
+                                                              "numba.misc.mergesort", "numba.np.linalg",
+                                                              "halfcar_sym.stability.margin"))]
     assert unwanted == []
 
 
