@@ -18,6 +18,14 @@ def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     )
 
 
+def run_inline(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """``run_cli`` in this process (no interpreter start-up and imports, about 0.8 s a call): the same entry
+    point, exit code and output, in ``cwd`` (default the project's root)."""
+    with contextlib.chdir(cwd or ROOT):
+        code, out, err = run_main(list(args))
+    return subprocess.CompletedProcess(["halfcar", *args], code, out, err)
+
+
 def run_main(argv: list[str]) -> tuple[int, str, str]:
     """``halfcar ARGV`` in this process (fast, as property tests need): exit code, stdout, stderr."""
     from halfcar_sym.cli import main

@@ -204,10 +204,10 @@ def test_bad_input_raises(halfcar):
 def test_scan_command_writes_files_and_json(tmp_path):
     import json
 
-    from tests.cli_helpers import run_cli
+    from tests.cli_helpers import run_inline
 
     out = tmp_path / "scan"
-    proc = run_cli(
+    proc = run_inline(
         "scan", "--gain", "-2.4e5", "2.4e5", "--delay", "0", "0.11", "--grid", "41", "23", "--out", str(out), "--json"
     )
     assert proc.returncode == 0, proc.stderr
@@ -222,7 +222,7 @@ def test_scan_command_writes_files_and_json(tmp_path):
     assert column["stable_delay_intervals"] == [
         list(iv) for iv in stable_delay_intervals(_halfcar(), _halfcar().parameters(), column["gain"], 0.11)
     ]
-    bad = run_cli("scan", "--gain", "1", "-1", "--delay", "0", "0.1", "--out", str(tmp_path / "bad"))
+    bad = run_inline("scan", "--gain", "1", "-1", "--delay", "0", "0.1", "--out", str(tmp_path / "bad"))
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and not (tmp_path / "bad").exists()
 
 
@@ -251,9 +251,9 @@ def test_scan_text_when_s_zero_is_always_a_root(tmp_path):
 
     The summary once said "s = 0 is a root for every delay at g = inf N/m".
     """
-    from tests.cli_helpers import run_cli
+    from tests.cli_helpers import run_inline
 
-    res = run_cli("scan", "--gain", "-2e5", "2e5", "--delay", "0", "0.1", "--grid", "3", "3", "--param", "ksf=0",
+    res = run_inline("scan", "--gain", "-2e5", "2e5", "--delay", "0", "0.1", "--grid", "3", "3", "--param", "ksf=0",
                   "--out", str(tmp_path / "o"))
     assert res.returncode == 0, res.stderr
     assert "g = inf" not in res.stdout

@@ -18,7 +18,7 @@ import pytest
 
 from halfcar_sym import ParameterError, load_model
 from halfcar_sym.response import comfort
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import run_inline
 from tests.test_frf import solve_from_matrices
 
 POINT = (-140000.0, 0.03)
@@ -53,7 +53,7 @@ def test_axes_of_the_shipped_models(halfcar, oscillator):
 
 
 def test_frf_weighting_against_the_standards_table(tmp_path):
-    res = run_cli("frf", "--gain", str(POINT[0]), "--delay", str(POINT[1]), "--rpm", "750", "--orders",
+    res = run_inline("frf", "--gain", str(POINT[0]), "--delay", str(POINT[1]), "--rpm", "750", "--orders",
                   "2=150,4=30", "--weighting", "iso2631", "--out", str(tmp_path / "f"), "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)["comfort"]
@@ -68,7 +68,7 @@ def test_frf_weighting_against_the_standards_table(tmp_path):
 
 
 def test_frf_weighting_text_states_the_factors(tmp_path):
-    res = run_cli("frf", "--weighting", "iso2631", "--out", str(tmp_path / "f"))
+    res = run_inline("frf", "--weighting", "iso2631", "--out", str(tmp_path / "f"))
     assert res.returncode == 0, res.stderr
     assert "a_v = sqrt((a_w body_acceleration)^2 + (0.4 a_w pitch_acceleration)^2)" in res.stdout
     assert "Wk" in res.stdout and "We" in res.stdout and "under 300 cos(50 t) N" in res.stdout
@@ -80,7 +80,7 @@ def test_simulate_weighting_tends_to_the_steady_state(tmp_path):
     _, _, av = _table_comfort(load_model("halfcar"), *POINT)
     errors = []
     for t_end in ("20", "40"):
-        res = run_cli("simulate", "--gain", str(POINT[0]), "--delay", str(POINT[1]), "--rpm", "750", "--orders",
+        res = run_inline("simulate", "--gain", str(POINT[0]), "--delay", str(POINT[1]), "--rpm", "750", "--orders",
                       "2=150,4=30", "--weighting", "iso2631", "--t-end", t_end, "--no-passive",
                       "--out", str(tmp_path / t_end), "--json")
         assert res.returncode == 0, res.stderr
@@ -90,7 +90,7 @@ def test_simulate_weighting_tends_to_the_steady_state(tmp_path):
 
 def test_simulate_weighting_is_the_weighted_record(tmp_path):
     """simulate's value is the record's frequency-domain weighting (the steady state's lines weighted by the table)."""
-    res = run_cli("simulate", "--gain", str(POINT[0]), "--delay", str(POINT[1]), "--rpm", "750", "--orders",
+    res = run_inline("simulate", "--gain", str(POINT[0]), "--delay", str(POINT[1]), "--rpm", "750", "--orders",
                   "2=150,4=30", "--weighting", "iso2631", "--t-end", "8", "--out", str(tmp_path / "s"), "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)["comfort"]
@@ -103,7 +103,7 @@ def test_simulate_weighting_is_the_weighted_record(tmp_path):
 
 
 def test_optimise_weighting_json_is_the_tables_value():
-    res = run_cli("optimise", "--rpm", "750", "--orders", "2=150,4=30", "--weighting", "iso2631", "--gain-bounds",
+    res = run_inline("optimise", "--rpm", "750", "--orders", "2=150,4=30", "--weighting", "iso2631", "--gain-bounds",
                   "-200000", "100000", "--delay-bounds", "0", "0.08", "--seed", "1", "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
@@ -122,7 +122,7 @@ def test_optimise_weighting_json_is_the_tables_value():
     (("optimise", "--weighting", "iso"), "invalid choice"),
 ])
 def test_weighting_refusals(argv, message):
-    res = run_cli(*argv)
+    res = run_inline(*argv)
     assert res.returncode == 2 and message in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
 
 

@@ -23,7 +23,7 @@ from halfcar_sym.response.excitation import Excitation
 from halfcar_sym.response.objective import LINES, Objective, ObjectiveSpec
 from halfcar_sym.timedomain.integrate import integrate
 from halfcar_sym.timedomain.simulate import output_weights, simulate
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import run_inline
 from tests.dde_reference import method_of_steps
 from tests.test_frf import solve_from_matrices
 
@@ -164,7 +164,7 @@ def test_engine_orders_widen_the_band_and_refuse_the_norm_at():
 
 def test_frf_cli_with_the_firing_order(tmp_path):
     """A 4-cylinder 4-stroke engine at 750 rpm fires at 25 Hz (2nd order); 300 N there by a linear solve."""
-    res = run_cli("frf", "--gain", "-140000", "--delay", "0.03", "--rpm", "750", "--cylinders", "4",
+    res = run_inline("frf", "--gain", "-140000", "--delay", "0.03", "--rpm", "750", "--cylinders", "4",
                   "--out", str(tmp_path / "frf"), "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
@@ -193,13 +193,13 @@ def test_frf_cli_with_the_firing_order(tmp_path):
     (("frf", "--rpm", "900:700", "--cylinders", "4"), "--rpm"),
 ])
 def test_engine_options_refuse_bad_combinations(argv, message, tmp_path):
-    res = run_cli(*argv, "--out", str(tmp_path / "x")) if argv[0] != "optimise" else run_cli(*argv)
+    res = run_inline(*argv, "--out", str(tmp_path / "x")) if argv[0] != "optimise" else run_inline(*argv)
     assert res.returncode == 2, res.stderr
     assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
 
 
 def test_simulate_cli_with_orders_reports_the_sum(tmp_path):
-    res = run_cli("simulate", "--gain", "-140000", "--delay", "0.03", "--rpm", "750", "--orders", "2=150,4=30",
+    res = run_inline("simulate", "--gain", "-140000", "--delay", "0.03", "--rpm", "750", "--orders", "2=150,4=30",
                   "--t-end", "1", "--no-passive", "--out", str(tmp_path / "sim"), "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)

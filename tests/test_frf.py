@@ -14,7 +14,7 @@ from scipy.optimize import minimize_scalar
 from halfcar_sym import ModelError, ParameterError, load_model
 from halfcar_sym.response.frf import amplitude_db, frequency_grid, frequency_response, transfer_on_axis
 from halfcar_sym.response.objective import Objective, ObjectiveSpec
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import run_inline
 
 OMEGAS = np.array([0.0, 0.3, 4.0, 7.7, 17.0, 50.0, 120.0])  # rad/s
 #: The paper's eq. (7) objective terms.
@@ -220,7 +220,7 @@ def test_amplitude_db_reference_is_one_si_unit_per_newton():
 
 def test_frf_cli_json_csv_png(tmp_path):
     out = tmp_path / "resp"
-    res = run_cli("frf", "--gain", "-100000", "--delay", "0.03", "--points", "41", "--band", "0", "5",
+    res = run_inline("frf", "--gain", "-100000", "--delay", "0.03", "--points", "41", "--band", "0", "5",
                   "--out", str(out), "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
@@ -252,7 +252,7 @@ def test_frf_cli_json_csv_png(tmp_path):
 
 def test_frf_cli_on_the_oscillator(tmp_path):
     """Any model: J defaults to its displacement output (weight 1); ``--outputs``/``--weights`` choose others."""
-    res = run_cli("frf", "--model", "oscillator", "--gain", "0.3", "--delay", "0.4", "--points", "21",
+    res = run_inline("frf", "--model", "oscillator", "--gain", "0.3", "--delay", "0.4", "--points", "21",
                   "--out", str(tmp_path / "a"), "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
@@ -260,7 +260,7 @@ def test_frf_cli_on_the_oscillator(tmp_path):
     w = 2 * math.pi * np.asarray(data["frequency_hz"])
     closed = np.abs(1.0 / (1.0 - w**2 + 2j * 0.05 * w + 0.3 * np.exp(-0.4j * w)))
     assert_rel(data["objective"], closed, 1e-10)
-    res = run_cli("frf", "--model", "oscillator", "--gain", "0.3", "--delay", "0.4", "--points", "21",
+    res = run_inline("frf", "--model", "oscillator", "--gain", "0.3", "--delay", "0.4", "--points", "21",
                   "--outputs", "displacement", "acceleration", "--weights", "2", "0.5", "--out", str(tmp_path / "b"),
                   "--json")
     assert res.returncode == 0, res.stderr
@@ -269,7 +269,7 @@ def test_frf_cli_on_the_oscillator(tmp_path):
 
 
 def test_frf_cli_says_when_unstable(tmp_path):
-    res = run_cli("frf", "--gain", "-155000", "--delay", "0.02", "--points", "11", "--out", str(tmp_path), "--json")
+    res = run_inline("frf", "--gain", "-155000", "--delay", "0.02", "--points", "11", "--out", str(tmp_path), "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
     assert data["stable"] is False
@@ -296,7 +296,7 @@ def test_frf_cli_bad_input_one_line_exit_2_nothing_written(tmp_path, args):
     for key, value in base.items():
         if key not in args:
             argv += [key, value]
-    res = run_cli(*argv, *args)
+    res = run_inline(*argv, *args)
     assert res.returncode == 2
     assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
     assert not (tmp_path / "x").exists()

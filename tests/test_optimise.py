@@ -13,7 +13,7 @@ from halfcar_sym.response.objective import Objective, ObjectiveSpec
 from halfcar_sym.response.optimise import NoFeasiblePoint, SearchSettings, optimise
 from halfcar_sym.stability import chart
 from halfcar_sym.stability.roots import rightmost_roots
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import run_inline
 
 #: The paper's eq. (7) objective terms, and its published point.
 EQ7 = {"outputs": ("body_displacement", "pitch_angle"), "weights": (0.3, 0.7)}
@@ -158,7 +158,7 @@ def test_search_settings_reject_bad_input(kwargs):
 
 
 def test_optimise_cli_json():
-    res = run_cli("optimise", "--norm", "at", "--gain-bounds", "-150000", "50000", "--delay-bounds", "0", "0.05",
+    res = run_inline("optimise", "--norm", "at", "--gain-bounds", "-150000", "50000", "--delay-bounds", "0", "0.05",
                   "--seed", "2", "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
@@ -179,7 +179,7 @@ def test_optimise_cli_json():
 
 def test_optimise_cli_on_the_oscillator():
     """``optimise --model oscillator`` used to fail (the objective named the half-car's outputs)."""
-    res = run_cli("optimise", "--model", "oscillator", "--gain-bounds", "-2", "2", "--delay-bounds", "0", "3",
+    res = run_inline("optimise", "--model", "oscillator", "--gain-bounds", "-2", "2", "--delay-bounds", "0", "3",
                   "--band", "0", "1", "--points", "201", "--reference", "-0.7", "1", "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
@@ -194,7 +194,7 @@ def test_optimise_cli_on_the_oscillator():
     ref = data["reference_point"]
     assert ref["objective"] == pytest.approx(J(-0.7, 1.0), rel=1e-12)
     assert ref["feasible"] == (rightmost_roots(model, p, -0.7, 1.0).spectral_abscissa <= -0.5)
-    text = run_cli("optimise", "--model", "oscillator", "--gain-bounds", "-2", "2", "--delay-bounds", "0", "3",
+    text = run_inline("optimise", "--model", "oscillator", "--gain-bounds", "-2", "2", "--delay-bounds", "0", "3",
                    "--band", "0", "1", "--points", "201")
     assert text.returncode == 0, text.stderr
     assert "g (1/s^2)" in text.stdout and "paper" not in text.stdout and "N/m" not in text.stdout
@@ -203,7 +203,7 @@ def test_optimise_cli_on_the_oscillator():
 def test_messages_name_the_argument_and_the_cli_the_option():
     with pytest.raises(ParameterError, match=r"^gain_bounds 5 1: need finite LO < HI$"):
         SearchSettings(gain_bounds=(5.0, 1.0))
-    res = run_cli("optimise", "--gain-bounds", "5", "1")
+    res = run_inline("optimise", "--gain-bounds", "5", "1")
     assert res.returncode == 2
     assert res.stderr.strip() == "halfcar optimise: error: --gain-bounds 5 1: need finite LO < HI"
 
@@ -220,6 +220,6 @@ def test_messages_name_the_argument_and_the_cli_the_option():
     ],
 )
 def test_optimise_cli_errors_are_one_line(args, code):
-    res = run_cli("optimise", *args)
+    res = run_inline("optimise", *args)
     assert res.returncode == code
     assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr

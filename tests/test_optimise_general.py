@@ -29,7 +29,7 @@ from halfcar_sym.response.search import (
     rule_gain_bound,
 )
 from halfcar_sym.stability.spectrum import stability_verdict
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import run_inline
 
 ROOT = Path(__file__).resolve().parents[1]
 PD = str(ROOT / "examples" / "quarter_car_pd.toml")
@@ -160,7 +160,7 @@ def test_default_bounds_rule_and_declared_bounds():
 
 
 def test_cli_general_json_and_weight():
-    res = run_cli("optimise", "--model", PD, "--bound", "kp=-20000:20000", "--bound", "kv=0:3000", "--bound",
+    res = run_inline("optimise", "--model", PD, "--bound", "kp=-20000:20000", "--bound", "kv=0:3000", "--bound",
                   "tau=0:0.05", "--rpm", "750", "--orders", "2=150,4=30", "--weight", "body_displacement=1",
                   "--seed", "3", "--json")
     assert res.returncode == 0, res.stderr
@@ -176,7 +176,7 @@ def test_cli_general_json_and_weight():
 
 def test_cli_one_gain_one_delay_model_keeps_gain_and_delay():
     """The half-car with a velocity loop (g, gv, tau), gv fixed at 0: JSON has controls, no gain/delay (two gains)."""
-    res = run_cli("optimise", "--model", VELOCITY, "--norm", "at", "--bound", "g=-150000:50000", "--bound",
+    res = run_inline("optimise", "--model", VELOCITY, "--norm", "at", "--bound", "g=-150000:50000", "--bound",
                   "gv=0:0", "--bound", "tau=0:0.05", "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
@@ -189,9 +189,9 @@ def test_cli_one_gain_one_delay_model_keeps_gain_and_delay():
 def test_single_loop_bound_and_weight_are_the_shorthands():
     """--bound g=/tau= is --gain-bounds/--delay-bounds; --weight is --outputs with --weights; JSON adds controls."""
     common = ("optimise", "--norm", "at", "--seed", "2", "--json")
-    a = run_cli(*common, "--gain-bounds", "-150000", "50000", "--delay-bounds", "0", "0.05", "--outputs",
+    a = run_inline(*common, "--gain-bounds", "-150000", "50000", "--delay-bounds", "0", "0.05", "--outputs",
                 "body_displacement", "pitch_angle", "--weights", "0.3", "0.7")
-    b = run_cli(*common, "--bound", "g=-150000:50000", "--bound", "tau=0:0.05", "--weight", "body_displacement=0.3",
+    b = run_inline(*common, "--bound", "g=-150000:50000", "--bound", "tau=0:0.05", "--weight", "body_displacement=0.3",
                 "--weight", "pitch_angle=0.7")
     assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
     da, db = json.loads(a.stdout), json.loads(b.stdout)
@@ -210,13 +210,13 @@ def test_single_loop_bound_and_weight_are_the_shorthands():
     (("--model", PD, "--bound", "tau=-1:0.1"), ">= 0"),
 ])
 def test_optimise_option_refusals(argv, message):
-    res = run_cli("optimise", *argv)
+    res = run_inline("optimise", *argv)
     assert res.returncode == 2, res.stderr
     assert message in res.stderr and len(res.stderr.strip().splitlines()) <= 2
 
 
 def test_no_stable_point_is_exit_3():
-    res = run_cli("optimise", "--model", PD, "--margin", "100", "--bound", "kp=-1000:1000", "--bound", "kv=0:10",
+    res = run_inline("optimise", "--model", PD, "--margin", "100", "--bound", "kp=-1000:1000", "--bound", "kv=0:10",
                   "--bound", "tau=0:0.01")
     assert res.returncode == 3 and "no point with every root at Re s <= -100" in res.stderr
 

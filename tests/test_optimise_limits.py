@@ -25,7 +25,7 @@ from halfcar_sym.response.objective import LINES, Objective, ObjectiveSpec
 from halfcar_sym.response.optimise import LimitsNotMet, SearchSettings, optimise
 from halfcar_sym.stability import chart
 from halfcar_sym.stability.roots import rightmost_roots
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import run_inline
 
 EQ7 = {"outputs": ("body_displacement", "pitch_angle"), "weights": (0.3, 0.7)}
 ORDERS = (EngineOrder(2.0, 150.0), EngineOrder(4.0, 30.0))
@@ -145,7 +145,7 @@ def test_a_limit_no_stable_point_meets_gives_the_closest():
 
 
 def test_cli_limits_json_and_exit_3():
-    res = run_cli("optimise", "--norm", "at", "--gain-bounds", "-200000", "100000", "--delay-bounds", "0", "0.08",
+    res = run_inline("optimise", "--norm", "at", "--gain-bounds", "-200000", "100000", "--delay-bounds", "0", "0.08",
                   "--limit", "static_stiffness_ratio=0.3", "--limit", "engine_displacement=2e-3", "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
@@ -157,7 +157,7 @@ def test_cli_limits_json_and_exit_3():
                                                         COSINE.speed_grid()), rel=1e-9)
         assert info["met"]
     assert data["limits"]["passive"]["engine_displacement"]["met"] is False
-    bad = run_cli("optimise", "--norm", "at", "--gain-bounds", "-200000", "100000", "--delay-bounds", "0", "0.08",
+    bad = run_inline("optimise", "--norm", "at", "--gain-bounds", "-200000", "100000", "--delay-bounds", "0", "0.08",
                   "--limit", "engine_displacement=1e-3", "--json")
     assert bad.returncode == 3 and "closest found" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
     closest = json.loads(bad.stdout)
@@ -174,7 +174,7 @@ def test_parse_limits_refuses(items, message):
 
 
 def test_cli_limit_of_an_unknown_output():
-    res = run_cli("optimise", "--limit", "wheel_travel=0.01")
+    res = run_inline("optimise", "--limit", "wheel_travel=0.01")
     assert res.returncode == 2 and "no output 'wheel_travel'" in res.stderr
 
 

@@ -20,7 +20,7 @@ from halfcar_sym.response.optimise import SearchSettings
 from halfcar_sym.response.robust import optimise_robust, robust_set
 from halfcar_sym.stability.roots import rightmost_roots
 from halfcar_sym.sweep.sampling import parse_vary
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import run_inline
 
 EQ7 = {"outputs": ("body_displacement", "pitch_angle"), "weights": (0.3, 0.7)}
 MARGIN = 0.5
@@ -102,7 +102,7 @@ def test_objective_over_the_worst_car_is_the_largest_j():
 
 
 def test_cli_robust_json_and_refusals():
-    res = run_cli("optimise", "--norm", "at", "--gain-bounds", "-200000", "100000", "--delay-bounds", "0", "0.08",
+    res = run_inline("optimise", "--norm", "at", "--gain-bounds", "-200000", "100000", "--delay-bounds", "0", "0.08",
                   "--robust", "ke=+-10%", "--robust", "me=+-10%", "--robust-samples", "8", "--verify-samples",
                   "1000", "--workers", "1", "--json")
     assert res.returncode == 0, res.stderr
@@ -111,21 +111,21 @@ def test_cli_robust_json_and_refusals():
     model = load_model("halfcar")
     roots = rightmost_roots(model, model.parameters(), data["robust"]["gain"], data["robust"]["delay"])
     assert roots.spectral_abscissa == pytest.approx(data["robust"]["spectral_abscissa"], abs=1e-9)
-    high = run_cli("optimise", "--norm", "at", "--gain-bounds", "-200000", "100000", "--delay-bounds", "0", "0.08",
+    high = run_inline("optimise", "--norm", "at", "--gain-bounds", "-200000", "100000", "--delay-bounds", "0", "0.08",
                    "--robust", "ke=+-10%", "--robust-samples", "8", "--verify-samples", "1000",
                    "--stable-probability", "0.9999", "--workers", "1", "--json")
     assert high.returncode == 3 and "below the requested 0.9999" in high.stderr  # 1000 cars cannot show 0.9999
     assert json.loads(high.stdout)["meets_request"] is False
     for argv, message in ((("--robust", "zz=+-1%"), "unknown parameter"),
                           (("--robust", "ke=+-10%", "--verify-samples", "10"), "at least 1000")):
-        bad = run_cli("optimise", *argv)
+        bad = run_inline("optimise", *argv)
         assert bad.returncode == 2 and message in bad.stderr, bad.stderr
 
 
 @pytest.mark.slow
 def test_cli_robust_with_the_issues_set_and_10000_cars():
     """The issue's set (ke, me, mc 10 %, ce 20 %), the paper's objective, a sweep of 10 000 cars on dask."""
-    res = run_cli("optimise", "--robust", "ke=+-10%", "--robust", "me=+-10%", "--robust", "mc=+-10%", "--robust",
+    res = run_inline("optimise", "--robust", "ke=+-10%", "--robust", "me=+-10%", "--robust", "mc=+-10%", "--robust",
                   "ce=+-20%", "--workers", "2", "--json")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)

@@ -16,7 +16,7 @@ from halfcar_sym.timedomain.simulate import (
     simulate,
     table_rows,
 )
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import run_inline
 
 JSON_KEYS = {"rms", "passive_rms", "reduction_percent", "stable", "spectral_abscissa", "stopped_at"}
 #: The paper's Table 2 row order, which ``halfcar simulate`` prints its table in.
@@ -116,7 +116,7 @@ def test_tiny_delay_is_refused_unless_nothing_is_delayed(halfcar):
 
 def test_cli_writes_table_csv_and_figures(tmp_path):
     out = tmp_path / "sim"
-    res = run_cli("simulate", "--gain", "-100000", "--delay", "0.02", "--t-end", "1", "--rate", "200",
+    res = run_inline("simulate", "--gain", "-100000", "--delay", "0.02", "--t-end", "1", "--rate", "200",
                   "--out", str(out))
     assert res.returncode == 0, res.stderr
     assert res.stderr == ""
@@ -133,7 +133,7 @@ def test_cli_writes_table_csv_and_figures(tmp_path):
 def test_cli_names_the_models_own_excitation_and_gain_unit(tmp_path):
     """The oscillator is driven by f in m/s^2 with g in 1/s^2: the text says so (it said "N on the engine")."""
     out = tmp_path / "osc"
-    res = run_cli("simulate", "--model", "oscillator", "--gain", "0.2", "--delay", "0.5", "--t-end", "2",
+    res = run_inline("simulate", "--model", "oscillator", "--gain", "0.2", "--delay", "0.5", "--t-end", "2",
                   "--rate", "20", "--out", str(out))
     assert res.returncode == 0, res.stderr
     first = res.stdout.splitlines()[0]
@@ -143,7 +143,7 @@ def test_cli_names_the_models_own_excitation_and_gain_unit(tmp_path):
 
 
 def test_cli_json_no_passive(tmp_path):
-    res = run_cli("simulate", "--gain", "-100000", "--delay", "0.02", "--t-end", "1", "--rate", "50", "--no-passive",
+    res = run_inline("simulate", "--gain", "-100000", "--delay", "0.02", "--t-end", "1", "--rate", "50", "--no-passive",
                   "--model", "halfcar-paper", "--json", "--out", str(tmp_path / "s"))
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
@@ -156,7 +156,7 @@ def test_cli_json_no_passive(tmp_path):
 
 def test_cli_unstable_point_stops_with_exit_3(tmp_path):
     """g = -3e5 < -ke at tau = 0 diverges: warning with the abscissa first, clean stop, exit 3, no inf/nan."""
-    res = run_cli("simulate", "--gain", "-300000", "--delay", "0", "--rate", "100", "--json", "--out",
+    res = run_inline("simulate", "--gain", "-300000", "--delay", "0", "--rate", "100", "--json", "--out",
                   str(tmp_path / "u"))
     assert res.returncode == 3
     lines = res.stderr.strip().splitlines()
@@ -172,7 +172,7 @@ def test_cli_unstable_point_stops_with_exit_3(tmp_path):
 
 def test_cli_unstable_but_bounded_run_warns_and_finishes(tmp_path):
     """The paper's optimum is unstable here (g < -ke: a positive real root for every tau) but stays in the bound."""
-    res = run_cli("simulate", "--gain", "-155000", "--delay", "0.02", "--rate", "10", "--no-passive", "--json",
+    res = run_inline("simulate", "--gain", "-155000", "--delay", "0.02", "--rate", "10", "--no-passive", "--json",
                   "--out", str(tmp_path / "w"))
     assert res.returncode == 0, res.stderr
     assert "unstable" in res.stderr and "spectral abscissa 1.048" in res.stderr
