@@ -79,13 +79,13 @@ TRACE_SLACK = 1_000_000
 INTERPRETED_STEPS = 5_000
 
 
-def _compiled(kernel):
+def _as_compiled(kernel: Callable) -> Callable:
     return kernel
 
 
-def _kernel_runner(compiled: bool):
-    """How a count's kernels run: compiled as they are, or ``interpreted`` (nothing to compile)."""
-    return _compiled if compiled else interpreted
+def _runner(compiled: bool) -> Callable[[Callable], Callable]:
+    """How a count's kernels run: as compiled, or ``interpreted`` (nothing to compile)."""
+    return _as_compiled if compiled else interpreted
 
 
 def _check(g: float, tau: float, margin: float) -> None:
@@ -128,14 +128,16 @@ def _tail_start(P: bytes, Q: bytes, margin: float) -> float:
     return float(tail_start(np.frombuffer(P), np.frombuffer(Q), margin))
 
 
-def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float, tau_max: float, run=_compiled):
+def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float, tau_max: float,
+                 compiled: bool = True):
     """``(w_top, intervals, n_intervals, steps, tail crossings)`` per gain; ``SizeLimitError`` if a count
-    cannot be held exactly.  ``run``: how the kernels run (``_kernel_runner``)."""
+    cannot be held exactly.  ``compiled=False``: the plan runs interpreted."""
     if 2.0 * margin * tau_max > EXP_TOP:  # e^{alpha tau} beyond a float: the count is astronomic
         limits.chart_count(math.inf, margin, tau_max)
-    w_top = _tail_start(P.tobytes(), Q.tobytes(), float(margin)) if run is _compiled else float(
-        run(tail_start)(P, Q, float(margin)))
-    intervals, n_iv, steps, tail_total = run(_plan_margin)(P, Q, gains, float(margin), float(tau_max), w_top)
+    w_top = _tail_start(np.ascontiguousarray(P, dtype=np.float64).tobytes(),
+                        np.ascontiguousarray(Q, dtype=np.float64).tobytes(), float(margin))
+    plan = _runner(compiled)(_plan_margin)
+    intervals, n_iv, steps, tail_total = plan(P, Q, gains, float(margin), float(tau_max), w_top)
     if gains.size:
         limits.chart_count(2.0 * float(tail_total.max()), margin, tau_max)
     return w_top, intervals, n_iv, steps, tail_total
@@ -164,11 +166,11 @@ def unstable_count(
     _check(g, tau, margin)
     P, Q = characteristic_polynomials(model, p)
     check_gain_range(P, Q, g, tau if margin == 0.0 else 0.0)  # a margin's count is bounded by its plan
-    run = _kernel_runner(compiled)
+    run = _runner(compiled)
     if margin == 0.0:
         return int(run(count_at)(P, Q, float(g), float(tau)))
     gains = np.array([float(g)])
-    w_top, _, _, steps, _ = _margin_plan(P, Q, gains, float(margin), float(tau), run)
+    w_top, _, _, steps, _ = _margin_plan(P, Q, gains, float(margin), float(tau), compiled)
     limits.check_time(f"margin {margin:g} 1/s at gain {g:g}", float(steps[0]) * limits.SECONDS_PER_TRACE_STEP)
     trace = margin_count_at if steps[0] > INTERPRETED_STEPS else run(margin_count_at)
     count = int(trace(P, Q, float(g), float(margin), float(tau), w_top, _budget(steps[0])))

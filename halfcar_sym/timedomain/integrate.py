@@ -151,33 +151,42 @@ def _apply(MT, v, w):
 # Y2c at n + nd, z1 at n + 4 nd.
 
 
-@njit(cache=True)
-def _delay_memory(system, u0, m, history):
-    """``(ring, grid_y, grid_f)`` at t = 0: the delayed components' stage values of steps ``-m .. -1``
-    (``ring[j % m, i]``), and their values and slopes on the dense-output grid (``m + 2`` rows, row 0 = t = 0).
+class DelayMemory(NamedTuple):
+    """The delayed components at t = 0: their stage values of steps ``-m .. -1`` (``ring[j % m, i]``), and
+    their values and slopes on the dense-output grid (``m + 2`` rows, row 0 = t = 0; the rest filled as the
+    integration goes)."""
 
-    The slope at t = 0 is y'(0+), with the delayed state phi(-tau).
+    ring: np.ndarray
+    grid_y: np.ndarray
+    grid_f: np.ndarray
+
+
+def delay_memory(system: LinearDde, drive: Drive, m: int, history: HistoryGrid) -> DelayMemory:
+    """The ``DelayMemory`` at t = 0; the slope there is y'(0+), with the delayed state phi(-tau).
+
+    Plain Python, once per run (the sums in the kernel's order, so the numbers are the same as if it
+    were compiled into the kernel).
     """
     A0, A1c, B, dcols = system
     y0, stage = history.y0, history.stage
     n, nd = y0.shape[0], dcols.shape[0]
+    u0 = 0.0
+    for f, w in zip(drive.forces.tolist(), drive.omegas.tolist()):
+        u0 += f * math.cos(w * 0.0)
     ring = np.zeros((max(m, 1), 4, nd))
+    ring[:m] = stage[:m]
     grid_y = np.zeros((m + 2, nd))
     grid_f = np.zeros((m + 2, nd))
-    for j in range(m):
-        for i in range(4):
-            for r in range(nd):
-                ring[j, i, r] = stage[j, i, r]
     for r in range(nd):
-        c = dcols[r]
-        acc = B[c] * u0
+        c = int(dcols[r])
+        acc = float(B[c]) * u0
         for q in range(n):
-            acc += A0[c, q] * y0[q]
+            acc += float(A0[c, q]) * float(y0[q])
         for q in range(nd):
-            acc += A1c[c, q] * stage[0, 0, q]
+            acc += float(A1c[c, q]) * float(stage[0, 0, q])
         grid_y[0, r] = y0[c]
         grid_f[0, r] = acc
-    return ring, grid_y, grid_f
+    return DelayMemory(ring, grid_y, grid_f)
 
 
 @njit(cache=True, inline="always")
@@ -297,7 +306,7 @@ def _write_sample(k, u, yi, di, Gy, Gd, gb, out_z, out_y):
 
 
 @njit(cache=True)
-def rk4_dde(system, drive, grid, history, outputs, samples, bound, sq):
+def rk4_dde(system, drive, grid, history, memory, outputs, samples, bound, sq):
     """Integrate y' = A0 y + A1 y(t - m h) + B u(t) (``u`` the ``Drive``'s cosines) by RK4, step h (module doc).
 
     The records are described at their classes; each step is the map ``w = M v`` of ``step_matrix``.
@@ -313,7 +322,7 @@ def rk4_dde(system, drive, grid, history, outputs, samples, bound, sq):
     y0, _, hist_y, hist_f = history
     n, nd, n_out = A0.shape[0], dcols.shape[0], out_t.shape[0]
     u0 = _drive_at(forces, omegas, 0.0)
-    ring, grid_y, grid_f = _delay_memory(system, u0, m, history)
+    ring, grid_y, grid_f = memory
     v, w = np.zeros(MT.shape[0]), np.zeros(MT.shape[1])
     fa, fb, yi, di = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(nd)
     for q in range(n):  # element by element: a slice assignment compiles numba's shape-error message
@@ -542,9 +551,10 @@ def integrate(A0: np.ndarray, A1: np.ndarray, B: np.ndarray, tau: float, t_end: 
     samples = Samples(out_t, np.zeros((out_t.size, Cy.shape[0])), np.zeros((out_t.size, n)))
     sq = np.zeros(Cy.shape[0])
     bound = float(bound) if math.isfinite(bound) else np.finfo(np.float64).max
+    system, drive = LinearDde(A0, A1c, B, dcols), Drive(forces, omegas)
+    past = HistoryGrid(y0, *(np.ascontiguousarray(a[..., dcols]) for a in (hist_stage, hist_y, hist_f)))
     count, t_reached, stopped = rk4_dde(
-        LinearDde(A0, A1c, B, dcols), Drive(forces, omegas), StepGrid(h, m, n_steps, h_last, MT, MT_last),
-        HistoryGrid(y0, *(np.ascontiguousarray(a[..., dcols]) for a in (hist_stage, hist_y, hist_f))),
+        system, drive, StepGrid(h, m, n_steps, h_last, MT, MT_last), past, delay_memory(system, drive, m, past),
         OutputMap(Cy + Cd @ A0, np.ascontiguousarray(Cd @ A1c), Cd @ B), samples, bound, sq)
     mean_square = sq / t_reached if t_reached > 0 else np.full_like(sq, np.nan)
     return DdeSolution(out_t[:count].copy(), samples.z[:count], samples.y[:count], mean_square, float(t_reached),
