@@ -7,10 +7,6 @@ records every function numba compiles (numba's ``numba:compile`` event).
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 from types import SimpleNamespace
 
 import pytest
@@ -19,24 +15,9 @@ from numba.core.registry import CPUDispatcher
 
 from halfcar_sym import load_model, model_names
 from halfcar_sym.codegen.module import _parameter_names
+from tests.compile_probe import compiled_by
 
 PROBE = r"""
-import json, sys
-from numba.core import event
-
-compiled = []
-
-
-class Listener(event.Listener):
-    def on_start(self, ev):
-        f = ev.data["dispatcher"].py_func
-        compiled.append(f"{f.__module__}.{f.__qualname__}")
-
-    def on_end(self, ev):
-        pass
-
-
-event.register("numba:compile", Listener())
 import numpy as np
 from halfcar_sym import load_model
 from halfcar_sym.stability.chart import chart
@@ -52,7 +33,7 @@ routh_analysis(m, p)
 feasibility(m, p, -1e5, 0.02)
 transfer_on_axis(m, p, -1e5, 0.02, np.linspace(1.0, 100.0, 5))
 simulate(m, p, -1e5, 0.02, t_end=0.1, force=300.0, omega=50.0)
-json.dump(compiled, sys.stdout)
+result = None
 """
 
 
@@ -61,10 +42,7 @@ def test_cold_commands_compile_no_string_formatting_sorting_or_margin_kernels(tm
     """Slice assignment (numba's shape-error message), np.sort/np.argsort, LAPACK's eigenvalues (``routh_count``
     needs none) and an unused margin branch each cost seconds on a cold cache; none of them is compiled by the
     margin-0 analyses."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
-    res = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, env=env, cwd=tmp_path,
-                         check=True)
-    compiled = json.loads(res.stdout)
+    compiled, _ = compiled_by(PROBE, tmp_path)
     assert "halfcar_sym.stability.chart._axis_block" in compiled  # the probe did compile, from empty
     unwanted = [name for name in compiled if name.startswith(("numba.cpython.unicode", "numba.misc.quicksort",
                                                               "numba.misc.mergesort", "numba.np.linalg",

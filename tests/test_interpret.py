@@ -7,11 +7,6 @@ same source, so the counts must be equal and the roots equal to rounding.
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -24,6 +19,7 @@ from halfcar_sym.stability import chart
 from halfcar_sym.stability.crossing import characteristic_polynomials, count_at
 from halfcar_sym.stability.feasibility import feasibility
 from halfcar_sym.stability.roots import modulus_bound, rightmost_roots
+from tests.compile_probe import compiled_by
 
 HALFCAR = load_model("halfcar")
 P_HALFCAR = HALFCAR.parameters()
@@ -90,37 +86,17 @@ def test_interpreted_kernels_of_a_model_run_its_kernels_interpreted() -> None:
 
 
 PROBE = r"""
-import json, sys
-from numba.core import event
-
-compiled = []
-
-
-class Listener(event.Listener):
-    def on_start(self, ev):
-        f = ev.data["dispatcher"].py_func
-        compiled.append(f"{f.__module__}.{f.__qualname__}")
-
-    def on_end(self, ev):
-        pass
-
-
-event.register("numba:compile", Listener())
 from halfcar_sym import load_model
 from halfcar_sym.stability.feasibility import feasibility
 
 m = load_model("halfcar")
-v = feasibility(m, m.parameters(), -155000.0, 0.02, compiled=False)
-json.dump({"compiled": compiled, "count": v.unstable_count}, sys.stdout)
+result = feasibility(m, m.parameters(), -155000.0, 0.02, compiled=False).unstable_count
 """
 
 
 def test_a_verdict_run_interpreted_compiles_nothing(tmp_path) -> None:
     """From an empty numba cache: both verdicts on one point, nothing compiled (the paper's optimum: one real root
     at Re s = 1.048 1/s)."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
-    res = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, env=env, cwd=tmp_path,
-                         check=True)
-    out = json.loads(res.stdout)
-    assert out["count"] == chart.unstable_count(HALFCAR, P_HALFCAR, -155000.0, 0.02) == 1
-    assert out["compiled"] == []
+    compiled, count = compiled_by(PROBE, tmp_path)
+    assert count == chart.unstable_count(HALFCAR, P_HALFCAR, -155000.0, 0.02) == 1
+    assert compiled == []

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 
 from halfcar_sym.cli import controls
 from halfcar_sym.cli.common import (
@@ -49,7 +50,7 @@ def needs_optimum(args: argparse.Namespace) -> bool:
     return args.analysis == "stability" and not controls.given(args)
 
 
-def build_config(args: argparse.Namespace, before_optimum=None):
+def build_config(args: argparse.Namespace, before_optimum: Callable[[str], None] | None = None):
     """The ``SweepConfig`` the options ask for (the nominal optimum is computed if no ``--gain``).
 
     ``before_optimum(model_reference)`` is called when every option has been checked and the optimum is

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -196,7 +197,7 @@ def collocation_size(radius: float, tau: float) -> float:
     return math.ceil(RESOLUTION * phase) + SIZE_MIN if math.isfinite(phase) else math.inf
 
 
-def _radius(bound, P: np.ndarray, Q: np.ndarray, g: float, tau: float, sigma: float) -> float:
+def _radius(bound: Callable, P: np.ndarray, Q: np.ndarray, g: float, tau: float, sigma: float) -> float:
     """Bound on ``|s|`` for every root with ``Re s >= sigma`` (``|e^{-s tau}| <= e^{-sigma tau}`` there);
     ``bound``: ``modulus_bound``, compiled or interpreted."""
     exponent = -sigma * tau
