@@ -8,6 +8,17 @@ import pytest
 
 from halfcar_sym import load_model
 
+#: Files that take longest (a full report, clusters, searches): run first, so that with ``-n 2 --dist loadfile``
+#: neither process is left with a long file at the end while the other waits.
+LONGEST_FIRST = ("test_reproduce.py", "test_sweep.py", "test_optimise_general.py", "test_cli_core.py",
+                 "test_codegen.py", "test_optimise_robust.py", "test_docs.py")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The longest files first (in ``LONGEST_FIRST``'s order), the rest as collected."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
 
 @pytest.fixture(scope="session", autouse=True)
 def model_cache(tmp_path_factory):
