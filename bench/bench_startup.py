@@ -67,6 +67,37 @@ def cold_warm(args: list[str]) -> dict[str, float]:
             "diff_cpu": cold_cpu - warm_cpu, "saved_cold": saved_cold, "saved_warm": saved_warm}
 
 
+#: The machine's speed at compiling, to compare runs by: 20 one-loop kernels, each compiled from empty.
+REFERENCE_KERNELS = 20
+_REFERENCE = """
+import sys, time
+from numba import njit
+
+def make(k):
+    def f(a):
+        s = 0.0
+        for i in range(a.shape[0]):
+            s += a[i] * k
+        return s
+    return njit(f)
+
+import numpy as np
+a = np.ones(5)
+make(0.0)(a)  # numba's own first-compile set-up, not counted
+t0 = time.perf_counter()
+for k in range(1, N + 1):
+    make(float(k))(a)
+print((time.perf_counter() - t0) / N)
+"""
+
+
+def reference_compile() -> float:
+    """Seconds numba takes for one small kernel here (a fresh interpreter, nothing cached)."""
+    code = _REFERENCE.replace("N + 1", str(REFERENCE_KERNELS + 1)).replace("/ N", f"/ {REFERENCE_KERNELS}")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return float(res.stdout.strip())
+
+
 def main() -> None:
     """Print cold, warm, their difference and its target for every command (wall clock; CPU beside)."""
     print(f"each command at its default arguments, fresh process; median of {REPEAT} cold/warm pairs "
@@ -93,7 +124,8 @@ def main() -> None:
     demo = med("reproduce", "cold")
     print(f"  `make demo` from an empty cache (reproduce, cold): {demo:.2f} s, CPU {med('reproduce', 'cold_cpu'):.2f} s"
           f" (target < {DEMO_TARGET:g} s) [{'OK' if demo < DEMO_TARGET else 'MISSED'}]")
-    print(f"  load average at the end {os.getloadavg()[0]:.2f}")
+    print(f"  load average at the end {os.getloadavg()[0]:.2f}; numba compiled a one-loop reference kernel in "
+          f"{1e3 * reference_compile():.0f} ms (the machine's speed at compiling, to compare runs by)")
 
 
 if __name__ == "__main__":
