@@ -13,7 +13,8 @@ import numpy as np
 
 from bench.timing import best
 from halfcar_sym import load_model
-from halfcar_sym.stability.chart import chart, is_stable, stable_delay_intervals
+from halfcar_sym.core.interpret import INTERPRET_SECONDS
+from halfcar_sym.stability.chart import chart, interpreted_seconds, is_stable, stable_delay_intervals
 from halfcar_sym.stability.roots import rightmost_roots, spectral_abscissa
 
 MODEL = load_model("halfcar")
@@ -51,12 +52,18 @@ def _cli(args: list[str], env: dict[str, str]) -> tuple[float, str]:
 
 def main() -> None:
     """Print the measurements."""
-    chart(MODEL, P, GAINS[:10], DELAYS)  # compile / load the caches
-    chart(MODEL, P, GAINS[:10], DELAYS, 0.5)
-    t_chart = best(lambda: chart(MODEL, P, GAINS, DELAYS))
-    t_margin = best(lambda: chart(MODEL, P, GAINS, DELAYS, 0.5), repeat=3)
+    chart(MODEL, P, GAINS[:10], DELAYS, compiled=True)  # compile / load the caches
+    chart(MODEL, P, GAINS[:10], DELAYS, 0.5, compiled=True)
+    t_chart = best(lambda: chart(MODEL, P, GAINS, DELAYS, compiled=True))
+    t_margin = best(lambda: chart(MODEL, P, GAINS, DELAYS, 0.5, compiled=True), repeat=3)
+    small = GAINS[::25], DELAYS[::25]  # 40 x 40: what a chart of this size takes either way
+    t_small = best(lambda: chart(MODEL, P, *small, compiled=True))
+    t_small_interpreted = best(lambda: chart(MODEL, P, *small, compiled=False), repeat=3)
     print(f"chart 1000 x 1000, margin 0:    {t_chart * 1e3:8.2f} ms  (target < 50 ms, one core)")
     print(f"chart 1000 x 1000, margin 0.5:  {t_margin * 1e3:8.2f} ms  (1-D search per gain column)")
+    print(f"chart 40 x 40, margin 0:        {t_small * 1e3:8.2f} ms compiled, {t_small_interpreted * 1e3:.1f} ms "
+          f"interpreted (estimate {interpreted_seconds(40, 40) * 1e3:.1f} ms; a chart runs interpreted up to "
+          f"{INTERPRET_SECONDS:g} s estimated)")
     per_point, wrong = _spectral_sample()
     extrapolated = per_point * GAINS.size * DELAYS.size
     print(

@@ -28,7 +28,7 @@ from halfcar_sym.timedomain.simulate import simulate
 
 m = load_model("halfcar")
 p = m.parameters()
-chart(m, p, np.linspace(-2e5, 2e5, 5), np.linspace(0.0, 0.1, 5))
+chart(m, p, np.linspace(-2e5, 2e5, 5), np.linspace(0.0, 0.1, 5), compiled=True)
 routh_analysis(m, p)
 feasibility(m, p, -1e5, 0.02)
 transfer_on_axis(m, p, -1e5, 0.02, np.linspace(1.0, 100.0, 5))

@@ -100,3 +100,61 @@ def test_a_verdict_run_interpreted_compiles_nothing(tmp_path) -> None:
     compiled, count = compiled_by(PROBE, tmp_path)
     assert count == chart.unstable_count(HALFCAR, P_HALFCAR, -155000.0, 0.02) == 1
     assert compiled == []
+
+
+def _same_chart(a: chart.ChartResult, b: chart.ChartResult) -> None:
+    """Counts, row structure and merges equal; crossing delays and frequencies equal to rounding."""
+    for name in ("counts", "count_at_zero", "event_start", "event_change", "event_count", "events_total",
+                 "interval_start"):
+        np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
+    for name in ("event_delay", "event_frequency", "interval_lo", "interval_hi"):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=1e-12, atol=1e-14, err_msg=name)
+    assert (b.delay_independent_gain, b.delay_independent_frequency) == (a.delay_independent_gain,
+                                                                         a.delay_independent_frequency)
+
+
+@pytest.mark.parametrize("name, gains, delays", [("halfcar", (-2.5e5, 2.5e5), (0.0, 0.12)),
+                                                 ("oscillator", (-3.0, 3.0), (0.0, 5.0))])
+@pytest.mark.parametrize("margin", [0.0, 0.5])
+def test_interpreted_chart_equals_the_compiled_chart(name: str, gains: tuple, delays: tuple, margin: float) -> None:
+    model = load_model(name)
+    p = model.parameters()
+    g, d = np.linspace(*gains, 60), np.linspace(*delays, 90)[::-1]  # descending delays: the reordering too
+    _same_chart(chart.chart(model, p, g, d, margin, compiled=True), chart.chart(model, p, g, d, margin, compiled=False))
+
+
+def test_a_chart_runs_interpreted_up_to_its_estimate_and_compiled_beyond() -> None:
+    """The choice is by the sizes alone: the scan's default 400 x 400 and the report's 501 x 241 charts interpret,
+    a 1000 x 1000 chart (the benchmark's) compiles."""
+    from halfcar_sym.core.interpret import INTERPRET_SECONDS, compile_for
+
+    assert not compile_for(chart.interpreted_seconds(400, 400)) and not compile_for(chart.interpreted_seconds(501, 241))
+    assert compile_for(chart.interpreted_seconds(1000, 1000))
+    assert compile_for(INTERPRET_SECONDS * 1.01) and not compile_for(INTERPRET_SECONDS)
+    assert compile_for(0.0, True) and not compile_for(1e9, False) and compile_for(float("nan"))
+    # a margin trace of many steps compiles, whatever the grid
+    assert compile_for(chart.interpreted_seconds(10, 10, 0.5, steps=1e6))
+
+
+CHART_PROBE = r"""
+import numpy as np
+from halfcar_sym import load_model
+from halfcar_sym.stability.chart import chart
+
+m = load_model("halfcar")
+p = m.parameters()
+a = chart(m, p, np.linspace(-2.5e5, 2.5e5, 400), np.linspace(0.0, 0.12, 400))
+b = chart(m, p, np.linspace(-2.5e5, 2.5e5, 50), np.linspace(0.0, 0.12, 50), 0.5)
+result = [int(a.counts.sum()), int(b.counts.sum())]
+"""
+
+
+def test_a_chart_of_the_scans_default_size_compiles_nothing(tmp_path) -> None:
+    """From an empty numba cache: ``scan``'s default 400 x 400 chart, and a small one with a margin, run
+    interpreted, with the compiled charts' counts."""
+    compiled, sums = compiled_by(CHART_PROBE, tmp_path)
+    assert compiled == []
+    g = np.linspace(-2.5e5, 2.5e5, 400), np.linspace(-2.5e5, 2.5e5, 50)
+    d = np.linspace(0.0, 0.12, 400), np.linspace(0.0, 0.12, 50)
+    assert sums == [int(chart.chart(HALFCAR, P_HALFCAR, g[0], d[0], compiled=True).counts.sum()),
+                    int(chart.chart(HALFCAR, P_HALFCAR, g[1], d[1], 0.5, compiled=True).counts.sum())]

@@ -12,6 +12,13 @@ A kernel's callees are found among its module's globals (``from ... import``);
 the clone's globals are a copy with every kernel replaced by its own clone, so
 the compiled kernels are untouched.  Division by zero raises here too, as in
 the compiled kernel.
+
+Work of a size known beforehand, such as a chart, can be left to
+``compile_for(seconds)``: interpreted when its estimated interpreted time is
+at most ``INTERPRET_SECONDS`` (less than compiling its kernels would take from
+an empty cache), compiled otherwise.  The choice depends on the sizes alone,
+never on what a cache holds, so a command computes the same way on every
+machine; interpreted and compiled results agree to rounding (counts exactly).
 """
 
 from __future__ import annotations
@@ -29,6 +36,10 @@ def is_kernel(obj: Any) -> bool:
     """Whether ``obj`` is a numba-compiled function (``@njit``)."""
     return isinstance(obj, CPUDispatcher)
 
+
+#: Estimated interpreted seconds up to which ``compile_for`` interprets: compiling the kernels of a
+#: chart or a count takes 3-15 s on 2 cores from an empty cache.
+INTERPRET_SECONDS = 2.0
 
 _CLONES: dict[int, types.FunctionType] = {}
 
@@ -73,3 +84,18 @@ class InterpretedKernels:
     def __getattr__(self, name: str) -> Any:
         value = getattr(self._module, name)
         return interpreted(value) if is_kernel(value) else value
+
+
+def _as_compiled(kernel: Callable) -> Callable:
+    return kernel
+
+
+def runner(compiled: bool) -> Callable[[Callable], Callable]:
+    """How kernels run: as compiled, or ``interpreted`` (nothing to compile)."""
+    return _as_compiled if compiled else interpreted
+
+
+def compile_for(seconds: float, compiled: bool | None = None) -> bool:
+    """Whether work estimated to take ``seconds`` (s) interpreted runs compiled: ``compiled`` if the caller chose,
+    else when the estimate is above ``INTERPRET_SECONDS``."""
+    return (not seconds <= INTERPRET_SECONDS) if compiled is None else bool(compiled)

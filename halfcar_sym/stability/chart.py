@@ -33,7 +33,7 @@ from numba import njit
 
 from halfcar_sym.core import limits
 from halfcar_sym.core.errors import InputError, SizeLimitError
-from halfcar_sym.core.interpret import interpreted
+from halfcar_sym.core.interpret import compile_for, interpreted, runner
 from halfcar_sym.core.loader import Model
 from halfcar_sym.stability.crossing import (
     TWO_PI,
@@ -79,13 +79,20 @@ TRACE_SLACK = 1_000_000
 INTERPRETED_STEPS = 5_000
 
 
-def _as_compiled(kernel: Callable) -> Callable:
-    return kernel
+#: A chart's interpreted time, to choose how it runs (``core.interpret.compile_for``), measured on 2 cores
+#: (400 x 400: 0.78 s; with margin 0.5 1/s: 1.7 s): per gain column, per margin plan of a gain, per margin-trace
+#: step, per cell (s).
+INTERPRETED_COLUMN_SECONDS = 1.6e-3
+INTERPRETED_PLAN_SECONDS = 2.5e-3
+INTERPRETED_STEP_SECONDS = 2.0e-5
+INTERPRETED_CELL_SECONDS = 1.6e-6
 
 
-def _runner(compiled: bool) -> Callable[[Callable], Callable]:
-    """How a count's kernels run: as compiled, or ``interpreted`` (nothing to compile)."""
-    return _as_compiled if compiled else interpreted
+def interpreted_seconds(n_gains: int, n_delays: int, margin: float = 0.0, steps: float = 0.0) -> float:
+    """Estimated time (s) of an ``n_gains x n_delays`` chart's columns run interpreted (``steps``: the margin's
+    planned trace steps; a margin's plan, ``n_gains`` times ``INTERPRETED_PLAN_SECONDS``, not included)."""
+    return n_gains * (INTERPRETED_COLUMN_SECONDS + n_delays * INTERPRETED_CELL_SECONDS) + (
+        steps * INTERPRETED_STEP_SECONDS if margin > 0.0 else 0.0)
 
 
 def _check(g: float, tau: float, margin: float) -> None:
@@ -136,7 +143,7 @@ def _margin_plan(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, margin: float,
         limits.chart_count(math.inf, margin, tau_max)
     w_top = _tail_start(np.ascontiguousarray(P, dtype=np.float64).tobytes(),
                         np.ascontiguousarray(Q, dtype=np.float64).tobytes(), float(margin))
-    plan = _runner(compiled)(_plan_margin)
+    plan = runner(compiled)(_plan_margin)
     intervals, n_iv, steps, tail_total = plan(P, Q, gains, float(margin), float(tau_max), w_top)
     if gains.size:
         limits.chart_count(2.0 * float(tail_total.max()), margin, tau_max)
@@ -166,7 +173,7 @@ def unstable_count(
     _check(g, tau, margin)
     P, Q = characteristic_polynomials(model, p)
     check_gain_range(P, Q, g, tau if margin == 0.0 else 0.0)  # a margin's count is bounded by its plan
-    run = _runner(compiled)
+    run = runner(compiled)
     if margin == 0.0:
         return int(run(count_at)(P, Q, float(g), float(tau)))
     gains = np.array([float(g)])
@@ -589,15 +596,17 @@ def _request(n_g: int, n_d: int, hi: float, margin: float) -> str:
 
 
 def _axis_columns(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, delays: np.ndarray, out: _Columns,
-                  progress: Callable[[int], None] | None) -> None:
+                  progress: Callable[[int], None] | None, compiled: bool | None) -> None:
     """Margin 0: check the work against the limits, then fill ``out`` block by block (delays ascending)."""
     n_g, n_d = gains.size, delays.size
-    row_est, needed = _plan_axis(P, Q, gains, float(delays[0]), float(delays[-1]), n_d)
+    run = runner(compile_for(interpreted_seconds(n_g, n_d), compiled))
+    row_est, needed = run(_plan_axis)(P, Q, gains, float(delays[0]), float(delays[-1]), n_d)
     limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * needed.sum() + n_g), 0.0,
                       _request(n_g, n_d, float(delays[-1]), 0.0))
+    block = run(_axis_block)
     for a in range(0, n_g, BLOCK):
         b = min(a + BLOCK, n_g)
-        out.rows, out.n_rows, out.ivs, out.n_ivs = _axis_block(
+        out.rows, out.n_rows, out.ivs, out.n_ivs = block(
             P, Q, gains[a:b], delays, out.counts[a:b], out.n0[a:b], out.totals[a:b], out.starts[a : b + 1],
             out.rows, out.n_rows, out.iv_starts[a : b + 1], out.ivs, out.n_ivs,
         )
@@ -606,17 +615,19 @@ def _axis_columns(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, delays: np.nd
 
 
 def _margin_columns(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, delays: np.ndarray, margin: float,
-                    out: _Columns, progress: Callable[[int], None] | None) -> None:
+                    out: _Columns, progress: Callable[[int], None] | None, compiled: bool | None) -> None:
     """Margin > 0: plan the traces, check the work against the limits, then fill ``out`` block by block."""
     n_g, n_d = gains.size, delays.size
-    w_top, head, n_head, steps, tail_total = _margin_plan(P, Q, gains, margin, float(delays[-1]))
+    plan_compiled = compile_for(n_g * INTERPRETED_PLAN_SECONDS, compiled)
+    w_top, head, n_head, steps, tail_total = _margin_plan(P, Q, gains, margin, float(delays[-1]), plan_compiled)
     row_est = np.minimum(steps + tail_total, 3.0 * n_d + 1.0)
     limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * np.minimum(steps, n_d).sum() + n_g),
                       float(steps.sum()), _request(n_g, n_d, float(delays[-1]), margin))
     budgets = np.array([_budget(s) for s in steps], dtype=np.int64)
+    block = runner(compile_for(interpreted_seconds(n_g, n_d, margin, float(steps.sum())), compiled))(_margin_block)
     for a in range(0, n_g, BLOCK):
         b = min(a + BLOCK, n_g)
-        bad, out.rows, out.n_rows, out.ivs, out.n_ivs = _margin_block(
+        bad, out.rows, out.n_rows, out.ivs, out.n_ivs = block(
             P, Q, gains[a:b], delays, margin, w_top, head[a:b], n_head[a:b], budgets[a:b],
             out.counts[a:b], out.n0[a:b], out.totals[a:b], out.starts[a : b + 1], out.rows, out.n_rows,
             out.iv_starts[a : b + 1], out.ivs, out.n_ivs,
@@ -635,11 +646,15 @@ def chart(
     margin: float = 0.0,
     *,
     progress: Callable[[int], None] | None = None,
+    compiled: bool | None = None,
 ) -> ChartResult:
     """Unstable-root count (``Re s >= -margin``) in every cell of the ``gains x delays`` grid, and crossing data.
 
     The sizes are estimated first and ``SizeLimitError`` raised beyond ``halfcar_sym.core.limits``.
-    ``progress(done_columns)`` is called between blocks of columns if given.
+    ``progress(done_columns)`` is called between blocks of columns if given.  ``compiled``: run the
+    columns compiled (``True``), interpreted (``False``), or by size (``None``: interpreted when
+    ``interpreted_seconds`` is at most ``core.interpret.INTERPRET_SECONDS``, less than compiling takes;
+    the margin's plan and its trace are chosen apart, the trace by the plan's steps).
     """
     gains = np.ascontiguousarray(gains, dtype=np.float64)
     delays = np.ascontiguousarray(delays, dtype=np.float64)
@@ -652,9 +667,9 @@ def chart(
     sorted_delays = np.ascontiguousarray(delays[order])
     out = _Columns.empty(gains.size, delays.size)
     if delays.size and gains.size and margin == 0.0:
-        _axis_columns(P, Q, gains, sorted_delays, out, progress)
+        _axis_columns(P, Q, gains, sorted_delays, out, progress, compiled)
     elif delays.size and gains.size:
-        _margin_columns(P, Q, gains, sorted_delays, margin, out, progress)
+        _margin_columns(P, Q, gains, sorted_delays, margin, out, progress, compiled)
     if np.all(order == np.arange(delays.size)):
         counts = out.counts
     else:
@@ -679,6 +694,7 @@ __all__ = [
     "ChartResult",
     "chart",
     "count_from_events",
+    "interpreted_seconds",
     "intervals_from_events",
     "is_stable",
     "stable_delay_intervals",
