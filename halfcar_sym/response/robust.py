@@ -140,7 +140,7 @@ def verify_by_sweep(model_ref: str, p: np.ndarray, specs: Sequence, g: float, ta
     config = SweepConfig(model=model_ref, nominal=tuple(float(v) for v in p), vary=tuple(specs), samples=int(samples),
                          gain=float(g), delay=float(tau), seed=int(seed), fmt="csv")
     with tempfile.TemporaryDirectory(prefix="halfcar-robust-") as folder:
-        run_sweep(config, folder, client, shared_folder=True)
+        run_sweep(config, folder, client, shared_folder=True, histograms=False)  # it reads the chunks only
         table = read_results(folder, ["spectral_abscissa", *config.varied])
     a = np.asarray(table["spectral_abscissa"], dtype=float)
     ok = np.isfinite(a) & (a <= -margin)

@@ -499,17 +499,18 @@ def margin_intervals(Ps, Qs, g, alpha, n0, taus, changes, tail, lo, hi):
 
 @njit(cache=True)
 def margin_count_at(P, Q, g, alpha, tau, w_top, max_steps):
-    """Roots with ``Re s >= -alpha`` of ``P + g e^{-s tau} Q`` at one point (``w_top`` from ``tail_start``).
+    """Roots with ``Re s >= -alpha`` of ``P + g e^{-s tau} Q`` at one point (``w_top`` from ``tail_start``), as a
+    float (exact below ``limits.MAX_COUNT``).
 
     -1 if the head trace would take more than ``max_steps`` steps.
     """
     Ps, Qs = shifted(P, Q, alpha)
     n0 = count_at_zero(Ps, Qs, g)
     if g == 0.0 or tau <= 0.0:
-        return n0
+        return float(n0)
     iv = head_intervals(Ps, Qs, g, alpha, tau, w_top)
     taus, _, changes, steps = head_events(Ps, Qs, g, alpha, tau, iv, max_steps)
     if steps < 0:
-        return -1
+        return -1.0
     tail = tail_data(Ps, Qs, g, alpha, w_top)
-    return n0 + head_count(taus, changes, tau) + 2 * np.int64(tail_levels(Ps, Qs, g, alpha, tail, tau))
+    return float(n0 + head_count(taus, changes, tau)) + 2.0 * tail_levels(Ps, Qs, g, alpha, tail, tau)

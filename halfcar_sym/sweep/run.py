@@ -189,8 +189,10 @@ def store_skipped(config: SweepConfig, plan: SweepPlan, store: sweep_summary.Col
         store.add(config.chunk_range(i)[0], read_chunk(plan.paths[i], config.schema, config.summary_columns))
 
 
-def finish(config: SweepConfig, table: Table, folder: Path, keep: bool) -> tuple[dict, list[Path]]:
-    """Summary statistics over every sample (``table``: the summary columns), and the histograms."""
+def finish(config: SweepConfig, table: Table, folder: Path, keep: bool, histograms: bool = True
+           ) -> tuple[dict, list[Path]]:
+    """Summary statistics over every sample (``table``: the summary columns), and (``keep`` and ``histograms``)
+    the histograms."""
     analysis = config.analysis
     summary = {
         "model": config.model,
@@ -210,7 +212,8 @@ def finish(config: SweepConfig, table: Table, folder: Path, keep: bool) -> tuple
     files: list[Path] = []
     if keep:
         files = [folder / chunk_name(i, config.fmt) for i in range(config.n_chunks)]
-        files += sweep_summary.write_histograms(table, folder, HISTOGRAMS[analysis])
+        if histograms:
+            files += sweep_summary.write_histograms(table, folder, HISTOGRAMS[analysis])
         files.append(folder / SUMMARY)
     summary["files"] = [str(f) for f in files]
     return summary, files
@@ -223,6 +226,7 @@ def run_sweep(
     progress: Callable[[int, int], None] | None = None,
     window: int | None = None,
     shared_folder: bool = False,
+    histograms: bool = True,
 ) -> SweepResult:
     """Run (or resume) a sweep; write chunk files, ``summary.json`` and histograms into ``out``.
 
@@ -235,6 +239,7 @@ def run_sweep(
     are kept).  ``progress(done, total)`` is called after each chunk is written;
     an exception it raises stops the sweep with the finished chunks kept
     (with ``shared_folder``, chunks already running may still land, each complete).
+    ``histograms=False``: no histogram figures (a caller that reads the chunks only; 0.3-0.6 s a figure).
     """
     t0 = time.perf_counter()
     with sweep_folder(out) as folder:
@@ -246,7 +251,7 @@ def run_sweep(
         with sweep_results(config, tasks, client, window) as results:
             computed = collect(config, plan, results, store, progress)
         remove_leftovers(folder, config.manifest())  # a worker killed while it wrote a chunk file
-        summary, files = finish(config, store.table(), folder, keep=out is not None)
+        summary, files = finish(config, store.table(), folder, keep=out is not None, histograms=histograms)
     summary.update(
         {"computed_chunks": len(computed), "skipped_chunks": len(plan.skipped), "seconds": time.perf_counter() - t0}
     )
