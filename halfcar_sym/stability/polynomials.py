@@ -9,6 +9,8 @@ Routh count of roots in the closed right half plane.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -123,19 +125,33 @@ def root_bound(c):
     return 2.0 * bound
 
 
+#: Steps in a row whose bracket failed to halve before ``_bracketed_root`` bisects.
+STALLED_STEPS = 3
+
+
 @njit(cache=True)
 def _bracketed_root(c, lo, hi, flo, fhi):
     """The root of ``c`` in ``[lo, hi]`` where ``c(lo) = flo`` and ``c(hi) = fhi`` differ in sign.
 
-    Illinois steps, with a bisection step whenever the bracket failed to halve.
+    Regula falsi with Anderson and Bjorck's scaling of a retained end, and a bisection once the
+    bracket has failed to halve ``STALLED_STEPS`` times in a row (at the geometric mean while the
+    bracket spans more than a factor of 2 on one side of 0: brackets here span decades).  About 15
+    evaluations a root on the half-car's crossing polynomials (plain Illinois with a bisection
+    after every slow step: 30).
     """
     x = 0.5 * (lo + hi)
     side = 0
-    bisect = False
+    stalled = 0
     for _ in range(400):
         width = hi - lo
-        if bisect:
-            x = 0.5 * (lo + hi)
+        if stalled >= STALLED_STEPS:
+            stalled = 0
+            if lo > 0.0 and hi > 2.0 * lo:
+                x = math.sqrt(lo) * math.sqrt(hi)
+            elif hi < 0.0 and lo < 2.0 * hi:
+                x = -math.sqrt(-lo) * math.sqrt(-hi)
+            else:
+                x = 0.5 * (lo + hi)
         else:
             x = (lo * fhi - hi * flo) / (fhi - flo)
             if not (lo < x < hi):
@@ -146,16 +162,18 @@ def _bracketed_root(c, lo, hi, flo, fhi):
         if fx == 0.0:
             return x
         if (fx > 0.0) == (fhi > 0.0):
+            if side == -1:  # lo retained again: scale its value
+                m = 1.0 - fx / fhi
+                flo *= m if m > 0.0 else 0.5
             hi, fhi = x, fx
-            if side == -1:
-                flo *= 0.5
             side = -1
         else:
-            lo, flo = x, fx
             if side == 1:
-                fhi *= 0.5
+                m = 1.0 - fx / flo
+                fhi *= m if m > 0.0 else 0.5
+            lo, flo = x, fx
             side = 1
-        bisect = hi - lo > 0.5 * width
+        stalled = stalled + 1 if hi - lo > 0.5 * width else 0
         if hi - lo <= 4e-16 * max(abs(lo), abs(hi)):
             break
     return x
