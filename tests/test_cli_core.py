@@ -15,11 +15,11 @@ import pytest
 from halfcar_sym import load_model
 from halfcar_sym.cli.common import in_option_terms
 from halfcar_sym.core.errors import InfeasibleError, ModelError, ParameterError
-from tests.cli_helpers import ROOT, run_cli
+from tests.cli_helpers import ROOT, run_cli, run_inline
 
 
 def test_coefficients_json_matches_kernel():
-    res = run_cli("coefficients", "--json", "--param", "ke=160000", "--param", "me=55")
+    res = run_inline("coefficients", "--json", "--param", "ke=160000", "--param", "me=55")
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
     model = load_model("halfcar")
@@ -34,23 +34,23 @@ def test_coefficients_json_matches_kernel():
 
 
 def test_coefficients_symbolic_json_and_text():
-    res = run_cli("coefficients", "--model", "oscillator", "--symbolic", "--json")
+    res = run_inline("coefficients", "--model", "oscillator", "--symbolic", "--json")
     data = json.loads(res.stdout)
     assert data["symbolic"]["P"] == ["1", "2*wn*zeta", "wn**2"]
     assert data["P"] == [1.0, 0.1, 1.0]
-    text = run_cli("coefficients", "--symbolic").stdout
+    text = run_inline("coefficients", "--symbolic").stdout
     assert "Ic*mc*me" in text and "LaTeX" in text
 
 
 def test_params_toml(tmp_path):
     path = tmp_path / "car.toml"
     path.write_text("[params]\nke = 120000\nmc = 700.5\n")
-    data = json.loads(run_cli("coefficients", "--json", "--params", str(path), "--param", "mc=710").stdout)
+    data = json.loads(run_inline("coefficients", "--json", "--params", str(path), "--param", "mc=710").stdout)
     assert data["params"]["ke"] == 120000.0 and data["params"]["mc"] == 710.0
 
 
 def test_models_json():
-    data = json.loads(run_cli("models", "--json").stdout)
+    data = json.loads(run_inline("models", "--json").stdout)
     names = [m["name"] for m in data["models"]]
     assert names == ["delayed-resonator", "halfcar", "halfcar-paper", "oscillator"]
     halfcar = data["models"][1]
@@ -81,7 +81,7 @@ def test_models_json():
     ],
 )
 def test_bad_input_one_line_exit_2(args, needle):
-    res = run_cli("coefficients", *args)
+    res = run_inline("coefficients", *args)
     assert res.returncode == 2
     assert res.stdout == ""
     lines = res.stderr.strip().splitlines()
@@ -93,7 +93,7 @@ def test_bad_toml_one_line(tmp_path):
     for text, needle in (("ke = [1, 2]", "not a number"), ("ke = = 3", "not valid TOML")):
         path = tmp_path / "bad.toml"
         path.write_text(text)
-        res = run_cli("coefficients", "--params", str(path))
+        res = run_inline("coefficients", "--params", str(path))
         assert res.returncode == 2 and needle in res.stderr and len(res.stderr.strip().splitlines()) == 1
 
 
@@ -168,7 +168,7 @@ def test_pip_install_non_editable_gives_working_command(tmp_path):
 def test_unwritable_output_one_line_exit_2(argv, tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder\n")
-    res = run_cli(*argv, "--out", str(blocker / "out"))
+    res = run_inline(*argv, "--out", str(blocker / "out"))
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert "Traceback" not in res.stderr and "error" in lines[-1] and "a-file" in lines[-1]
@@ -262,10 +262,10 @@ def test_results_serialise_themselves_as_the_commands_print_them(name):
 
     model = load_model(name)
     p = model.parameters()
-    routh = json.loads(run_cli("routh", "--model", name, "--json").stdout)
+    routh = json.loads(run_inline("routh", "--model", name, "--json").stdout)
     assert routh == {"model": name, "gain_unit": model.kernels.GAIN_UNIT,
                      **json.loads(json.dumps(routh_analysis(model, p).as_json()))}
-    coeffs = json.loads(run_cli("coefficients", "--model", name, "--json").stdout)
+    coeffs = json.loads(run_inline("coefficients", "--model", name, "--json").stdout)
     expected = json.loads(json.dumps(coefficients(model, p).as_json()))
     assert {k: v for k, v in coeffs.items() if k in expected} == expected
     P, Q = model.kernels.char_coeffs(p)

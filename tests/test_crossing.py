@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
+from halfcar_sym.core.interpret import interpreted
 from halfcar_sym.stability.crossing import (
     crossing_curves,
     crossing_direction,
@@ -119,6 +122,22 @@ def test_polynomial_helpers():
         )
     found, mult = real_roots(np.poly([1.0, 1.0, 3.0]), 0.0, 10.0)
     assert np.allclose(found, [1.0, 3.0]) and list(mult) == [2, 1]
+
+
+@settings(max_examples=80, deadline=None)
+@given(exponents=st.lists(st.floats(-3.0, 6.0), min_size=1, max_size=6, unique=True),
+       sign=st.sampled_from([1.0, -1.0]))
+def test_real_roots_spanning_decades_are_found_to_rounding(exponents: list[float], sign: float) -> None:
+    """Roots spread over nine decades (crossing polynomials in ``z = w^2`` are like that: brackets of a
+    factor 1e3 and more, where the regula falsi bisects geometrically), against the roots they are built from."""
+    e = np.sort(np.array(exponents))
+    assume(e.size == 1 or np.min(np.diff(e)) > 0.05)  # nearly double roots: conditioning would limit the digits
+    r = np.sort(sign * 10.0 ** e)
+    c = np.poly(r)
+    found, mult = real_roots(c, -2e6, 2e6)
+    assert found.size == r.size and np.all(mult == 1)
+    np.testing.assert_allclose(found, r, rtol=1e-9)
+    assert np.array_equal(interpreted(real_roots)(c, -2e6, 2e6)[0], found)  # the same steps interpreted
 
 
 @pytest.mark.parametrize("roots, unstable", [

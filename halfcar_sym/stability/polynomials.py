@@ -3,8 +3,8 @@
 Used on the hot path of the stability chart: Horner evaluation, Taylor
 shift, ``|c(i w)|^2`` as a polynomial in ``z = w^2``, isolation of the real
 roots in an interval by the derivative chain (each root bracketed between
-two roots of the derivative, then bisected to machine precision), and the
-Routh count of roots in the closed right half plane.
+two roots of the derivative, then found to machine precision by safeguarded
+regula falsi), and the Routh count of roots in the closed right half plane.
 """
 
 from __future__ import annotations
