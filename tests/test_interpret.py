@@ -134,6 +134,28 @@ def test_a_chart_runs_interpreted_up_to_its_estimate_and_compiled_beyond() -> No
     assert compile_for(0.0, True) and not compile_for(1e9, False) and compile_for(float("nan"))
     # a margin trace of many steps compiles, whatever the grid
     assert compile_for(chart.interpreted_seconds(10, 10, 0.5, steps=1e6))
+    # a model of degree 20 isolates the roots of a degree-20 polynomial per column: its 400 x 400 chart compiles
+    assert compile_for(chart.interpreted_seconds(400, 400, degree=20))
+    assert chart.plan_seconds(12) == 4 * chart.plan_seconds(6)
+
+
+@pytest.mark.parametrize("name, gains, delays", [("oscillator", (-3.0, 3.0), (0.0, 5.0)),
+                                                 ("halfcar", (-2.5e5, 2.5e5), (0.0, 0.12)),
+                                                 ("delayed-resonator", (-2e4, 2e4), (0.0, 0.05))])
+def test_the_interpreted_estimate_is_not_below_half_the_time_taken(name: str, gains: tuple, delays: tuple) -> None:
+    """The estimate that picks interpreted columns, against the clock (degrees 2, 6 and 8; a loaded machine
+    only makes the estimate look smaller, so the bound is generous the other way)."""
+    import time
+
+    model = load_model(name)
+    p = model.parameters()
+    g, d = np.linspace(*gains, 120), np.linspace(*delays, 120)
+    chart.chart(model, p, g[:2], d, compiled=False)
+    t0 = time.perf_counter()
+    chart.chart(model, p, g, d, compiled=False)
+    taken = time.perf_counter() - t0
+    degree = chart.characteristic_polynomials(model, p)[0].shape[0] - 1
+    assert chart.interpreted_seconds(120, 120, degree=degree) >= 0.5 * taken / 3.0  # within a 3x slower machine
 
 
 CHART_PROBE = r"""

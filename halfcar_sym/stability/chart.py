@@ -80,20 +80,32 @@ TRACE_SLACK = 1_000_000
 INTERPRETED_STEPS = 5_000
 
 
-#: A chart's interpreted time, to choose how it runs (``core.interpret.compile_for``), measured on 2 cores
-#: (400 x 400: 0.78 s; with margin 0.5 1/s: 1.7 s): per gain column, per margin plan of a gain, per margin-trace
-#: step, per cell (s).
+#: A chart's interpreted time, to choose how it runs (``core.interpret.compile_for``), measured on 2 cores for a
+#: characteristic polynomial of degree ``REFERENCE_DEGREE`` (the half-car; 400 x 400: 0.78 s, with margin 0.5 1/s:
+#: 1.7 s): per gain column, per margin plan of a gain, per margin-trace step, per cell (s).  A column's root
+#: isolation grows as the degree squared (degree 2: 0.09 s, 6: 0.24 s, 8: 0.40 s for 200 x 200), a cell's and a
+#: step's work as the degree.
+REFERENCE_DEGREE = 6
 INTERPRETED_COLUMN_SECONDS = 1.6e-3
 INTERPRETED_PLAN_SECONDS = 2.5e-3
 INTERPRETED_STEP_SECONDS = 2.0e-5
 INTERPRETED_CELL_SECONDS = 1.6e-6
 
 
-def interpreted_seconds(n_gains: int, n_delays: int, margin: float = 0.0, steps: float = 0.0) -> float:
-    """Estimated time (s) of an ``n_gains x n_delays`` chart's columns run interpreted (``steps``: the margin's
-    planned trace steps; a margin's plan, ``n_gains`` times ``INTERPRETED_PLAN_SECONDS``, not included)."""
-    return n_gains * (INTERPRETED_COLUMN_SECONDS + n_delays * INTERPRETED_CELL_SECONDS) + (
-        steps * INTERPRETED_STEP_SECONDS if margin > 0.0 else 0.0)
+def interpreted_seconds(n_gains: int, n_delays: int, margin: float = 0.0, steps: float = 0.0,
+                        degree: int = REFERENCE_DEGREE) -> float:
+    """Estimated time (s) of an ``n_gains x n_delays`` chart's columns run interpreted, for a characteristic
+    polynomial of ``degree`` (``steps``: the margin's planned trace steps; a margin's plan, ``n_gains`` times
+    ``plan_seconds(degree)``, not included)."""
+    r = max(degree, 1) / REFERENCE_DEGREE
+    per_column = INTERPRETED_COLUMN_SECONDS * r * r + n_delays * INTERPRETED_CELL_SECONDS * r
+    return n_gains * per_column + (steps * INTERPRETED_STEP_SECONDS * r if margin > 0.0 else 0.0)
+
+
+def plan_seconds(degree: int = REFERENCE_DEGREE) -> float:
+    """Estimated time (s) of a margin's plan of one gain run interpreted."""
+    r = max(degree, 1) / REFERENCE_DEGREE
+    return INTERPRETED_PLAN_SECONDS * r * r
 
 
 def _check(g: float, tau: float, margin: float) -> None:
@@ -610,7 +622,7 @@ def _axis_columns(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, delays: np.nd
                   progress: Callable[[int], None] | None, compiled: bool | None) -> None:
     """Margin 0: check the work against the limits, then fill ``out`` block by block (delays ascending)."""
     n_g, n_d = gains.size, delays.size
-    run = runner(compile_for(interpreted_seconds(n_g, n_d), compiled))
+    run = runner(compile_for(interpreted_seconds(n_g, n_d, degree=P.shape[0] - 1), compiled))
     row_est, needed = run(_plan_axis)(P, Q, gains, float(delays[0]), float(delays[-1]), n_d)
     limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * needed.sum() + n_g), 0.0,
                       _request(n_g, n_d, float(delays[-1]), 0.0))
@@ -629,13 +641,14 @@ def _margin_columns(P: np.ndarray, Q: np.ndarray, gains: np.ndarray, delays: np.
                     out: _Columns, progress: Callable[[int], None] | None, compiled: bool | None) -> None:
     """Margin > 0: plan the traces, check the work against the limits, then fill ``out`` block by block."""
     n_g, n_d = gains.size, delays.size
-    plan_compiled = compile_for(n_g * INTERPRETED_PLAN_SECONDS, compiled)
+    plan_compiled = compile_for(n_g * plan_seconds(P.shape[0] - 1), compiled)
     w_top, head, n_head, steps, tail_total = _margin_plan(P, Q, gains, margin, float(delays[-1]), plan_compiled)
     row_est = np.minimum(steps + tail_total, 3.0 * n_d + 1.0)
     limits.chart_work(n_g, n_d, float(row_est.sum() + 0.5 * np.minimum(steps, n_d).sum() + n_g),
                       float(steps.sum()), _request(n_g, n_d, float(delays[-1]), margin))
     budgets = np.array([_budget(s) for s in steps], dtype=np.int64)
-    block = runner(compile_for(interpreted_seconds(n_g, n_d, margin, float(steps.sum())), compiled))(_margin_block)
+    seconds = interpreted_seconds(n_g, n_d, margin, float(steps.sum()), P.shape[0] - 1)
+    block = runner(compile_for(seconds, compiled))(_margin_block)
     for a in range(0, n_g, BLOCK):
         b = min(a + BLOCK, n_g)
         bad, out.rows, out.n_rows, out.ivs, out.n_ivs = block(
