@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from numba import njit
 
 from halfcar_sym import load_model
-from halfcar_sym.core.interpret import InterpretedKernels, interpreted, is_kernel
+from halfcar_sym.core.interpret import InterpretedKernels, compile_for, interpreted, is_kernel
 from halfcar_sym.stability import chart
 from halfcar_sym.stability.crossing import characteristic_polynomials, count_at
 from halfcar_sym.stability.feasibility import feasibility
@@ -126,7 +126,7 @@ def test_interpreted_chart_equals_the_compiled_chart(name: str, gains: tuple, de
 def test_a_chart_runs_interpreted_up_to_its_estimate_and_compiled_beyond() -> None:
     """The choice is by the sizes alone: the scan's default 400 x 400 and the report's 501 x 241 charts interpret,
     a 1000 x 1000 chart (the benchmark's) compiles."""
-    from halfcar_sym.core.interpret import INTERPRET_SECONDS, compile_for
+    from halfcar_sym.core.interpret import INTERPRET_SECONDS
 
     assert not compile_for(chart.interpreted_seconds(400, 400)) and not compile_for(chart.interpreted_seconds(501, 241))
     assert compile_for(chart.interpreted_seconds(1000, 1000))
@@ -180,3 +180,21 @@ def test_a_chart_of_the_scans_default_size_compiles_nothing(tmp_path) -> None:
     d = np.linspace(0.0, 0.12, 400), np.linspace(0.0, 0.12, 50)
     assert sums == [int(chart.chart(HALFCAR, P_HALFCAR, g[0], d[0], compiled=True).counts.sum()),
                     int(chart.chart(HALFCAR, P_HALFCAR, g[1], d[1], 0.5, compiled=True).counts.sum())]
+
+
+def test_a_gain_delay_maps_columns_interpreted_equal_the_compiled_ones() -> None:
+    """A model of the user's kind (the PD quarter car of ``tests.maps_reference``, kv held): the same counts,
+    intervals and crossings either way; the map at ``scan --axis``'s default 200 x 200 runs interpreted."""
+    from halfcar_sym.stability.maps.gain_delay import delay_columns
+    from halfcar_sym.stability.maps.structure import gain_delay_form
+    from tests.maps_reference import pd_quarter_car
+
+    family = pd_quarter_car()
+    form = gain_delay_form(family, "kp", "tau", (-3e4, 3e4), (0.0, 0.1), {"kv": 1000.0})
+    gains, delays = np.linspace(-3e4, 3e4, 70), np.linspace(0.0, 0.1, 80)
+    a, b = delay_columns(form, gains, delays, compiled=True), delay_columns(form, gains, delays, compiled=False)
+    np.testing.assert_array_equal(b[0], a[0])
+    for x, y in zip(a[1] + a[2], b[1] + b[2]):
+        np.testing.assert_allclose(y, x, rtol=1e-12, atol=1e-14)
+    assert 0 < int(np.sum(a[0] == 0)) < a[0].size
+    assert not compile_for(chart.interpreted_seconds(200, 200, degree=4))

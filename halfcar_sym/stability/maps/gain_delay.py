@@ -30,7 +30,9 @@ import numpy as np
 from numba import njit
 
 from halfcar_sym.core.errors import DisagreementError, InputError
+from halfcar_sym.core.interpret import compile_for, runner
 from halfcar_sym.core.ranges import square_magnitude
+from halfcar_sym.stability.chart import interpreted_seconds
 from halfcar_sym.stability.crossing import (
     TWO_PI,
     branch_events,
@@ -89,14 +91,22 @@ def _delay_block(P0, P2, Q0, Q2, gains, delays, counts, ivs, iv_start, evs, ev_s
     return ivs, n_iv, evs, n_ev
 
 
-def delay_columns(form: SingleExponential, gains: np.ndarray, delays: np.ndarray
+def delay_columns(form: SingleExponential, gains: np.ndarray, delays: np.ndarray, compiled: bool | None = None
                   ) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
-    """Counts ``(n_gains, n_delays)``, stable delay intervals and crossings per gain; ``delays`` ascending."""
+    """Counts ``(n_gains, n_delays)``, stable delay intervals and crossings per gain; ``delays`` ascending.
+
+    ``compiled=None``: the columns run interpreted when the chart's estimate of the same work
+    (``chart.interpreted_seconds``) is at most ``core.interpret.INTERPRET_SECONDS``, less than compiling
+    them takes; ``True``/``False`` chooses.
+    """
     n = gains.size
     counts = np.zeros((n, delays.size), dtype=np.int64)
     iv_start = np.zeros(n + 1, dtype=np.int64)
     ev_start = np.zeros(n + 1, dtype=np.int64)
-    ivs, _, evs, _ = _delay_block(form.P[0], form.P[2], form.Q[0], form.Q[2], gains, delays, counts,
+    lead = np.flatnonzero(np.any(form.P != 0.0, axis=0))  # the highest power any gain gives P
+    degree = form.P.shape[1] - 1 - int(lead[0]) if lead.size else 0
+    block = runner(compile_for(interpreted_seconds(n, delays.size, degree=degree), compiled))(_delay_block)
+    ivs, _, evs, _ = block(form.P[0], form.P[2], form.Q[0], form.Q[2], gains, delays, counts,
                                   np.empty((2 * n + 16, 3)), iv_start, np.empty((4 * n + 16, 3)), ev_start)
     return (counts, [ivs[iv_start[i]:iv_start[i + 1], :2].copy() for i in range(n)],
             [evs[ev_start[i]:ev_start[i + 1]].copy() for i in range(n)])
