@@ -6,7 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from halfcar_sym import load_model
+from halfcar_sym.core.errors import SizeLimitError
 from halfcar_sym.stability.chart import chart, is_stable, stable_delay_intervals, unstable_count
 from halfcar_sym.stability.crossing import delay_independent_gain
 from halfcar_sym.stability.roots import rightmost_roots, spectral_abscissa
@@ -277,3 +281,42 @@ def test_scan_refuses_gains_whose_crossings_cannot_be_counted(gains, needle, tmp
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and needle in err
     assert not (tmp_path / "s").exists()
+
+
+_WINDOWS = {"halfcar": (3e5, 0.3), "halfcar-paper": (3e5, 0.3), "oscillator": (3.0, 20.0),
+            "delayed-resonator": (3e4, 0.2)}
+
+
+@settings(max_examples=150, deadline=None)
+@given(name=st.sampled_from(sorted(_WINDOWS)), u=st.floats(-1.0, 1.0), v=st.floats(0.0, 1.0),
+       log_margin=st.floats(-2.0, 2.0))
+def test_a_count_with_a_margin_equals_the_charts_trace(name: str, u: float, v: float, log_margin: float) -> None:
+    """Two methods for one count of roots with Re s >= -alpha: ``unstable_count`` shifts s = z - alpha and counts
+    the margin-0 crossings at the gain g e^{alpha tau}; the chart traces the crossings of Re s = -alpha along the
+    delay (``stability.margin``).  Margins 0.01-100 1/s, counts of 0 to 1e12 (beyond: both refuse)."""
+    model = load_model(name)
+    p = model.parameters()
+    G, T = _WINDOWS[name]
+    g, tau, alpha = u * G, v * T, 10.0 ** log_margin
+    try:
+        traced = int(chart(model, p, np.array([g]), np.array([tau]), alpha, compiled=True).counts[0, 0])
+    except SizeLimitError:
+        with pytest.raises(SizeLimitError):
+            unstable_count(model, p, g, tau, alpha)
+        return
+    assert unstable_count(model, p, g, tau, alpha) == traced
+
+
+def test_a_margin_count_beyond_an_int64_is_refused_not_wrapped(oscillator) -> None:
+    """x'' + 0.1 x' + x + g x(t - tau): with a margin alpha the roots of the chain e^{-s tau} ~ -s^2 / g have
+    Re s >= -alpha up to |s| ~ sqrt(g) e^{alpha tau / 2}: about 1e50 of them at alpha 12.67 1/s, tau 17.94 s.
+    The chart's tail took the floor of that number as an int64, which wrapped, and counted 8."""
+    p = oscillator.parameters()
+    g, tau, alpha = 0.750573, 17.9443, 12.67
+    with pytest.raises(SizeLimitError):
+        chart(oscillator, p, np.array([g]), np.array([tau]), alpha, compiled=True)
+    with pytest.raises(SizeLimitError):
+        unstable_count(oscillator, p, g, tau, alpha)
+    # at 5 s the same chain has about 7.9e13 roots there: still too many to hold, and said so
+    with pytest.raises(SizeLimitError, match="7.87e"):
+        chart(oscillator, p, np.array([g]), np.array([5.0]), alpha, compiled=True)

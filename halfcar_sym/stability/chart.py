@@ -59,7 +59,6 @@ from halfcar_sym.stability.margin import (
     head_events,
     head_intervals,
     head_steps,
-    margin_count_at,
     margin_intervals,
     shifted,
     tail_data,
@@ -75,9 +74,6 @@ BLOCK = 64
 #: a backstop for a pathological column; the estimate itself is what the limits check.
 TRACE_FACTOR = 100.0
 TRACE_SLACK = 1_000_000
-#: Margin-trace steps a count tries without a plan (about 20 us a step interpreted, 0.3 us compiled); a longer
-#: trace is planned and runs compiled.
-INTERPRETED_STEPS = 5_000
 
 
 #: A chart's interpreted time, to choose how it runs (``core.interpret.compile_for``), measured on 2 cores for a
@@ -179,34 +175,29 @@ def unstable_count(
 ) -> int:
     """Number of characteristic roots with ``Re s >= -margin`` at gain ``g``, delay ``tau`` (s), by D-subdivision.
 
-    ``compiled=False`` runs the count in the interpreter (``core.interpret``): about 2 ms instead of
-    10 us, and nothing to compile, for a command that counts once.  With a margin the trace first
-    runs with a budget of ``INTERPRETED_STEPS`` steps (at most about 0.1 s interpreted); only a
-    longer one is planned, its time checked against the limits, and run compiled.
+    With a margin ``alpha`` the roots ``s = z - alpha`` with ``Re z >= 0`` are those of
+    ``P(z - alpha) + g e^{alpha tau} e^{-z tau} Q(z - alpha)``: the margin-0 count of the shifted pair at the
+    gain ``g e^{alpha tau}`` (a chart's column, where that gain moves with the delay, traces its
+    crossings instead: ``stability.margin``; the two agree, ``tests/test_chart.py``).
+    ``compiled=False`` runs the count in the interpreter (``core.interpret``): about 0.5 ms instead of
+    5 us, and nothing to compile, for a command that counts once.
     """
     _check(g, tau, margin)
     P, Q = characteristic_polynomials(model, p)
-    check_gain_range(P, Q, g, tau if margin == 0.0 else 0.0)  # a margin's count is bounded by its budget
+    check_gain_range(P, Q, g, tau if margin == 0.0 else 0.0)
     run = runner(compiled)
     if margin == 0.0:
         return int(run(count_at)(P, Q, float(g), float(tau)))
     if 2.0 * margin * tau > EXP_TOP:  # e^{alpha tau} beyond a float: the count is astronomic
         limits.chart_count(math.inf, margin, tau)
-    w_top = _tail_start(np.ascontiguousarray(P, dtype=np.float64).tobytes(),
-                        np.ascontiguousarray(Q, dtype=np.float64).tobytes(), float(margin))
-    quick = run(margin_count_at)(P, Q, float(g), float(margin), float(tau), w_top, INTERPRETED_STEPS)
-    if quick >= 0:
-        limits.chart_count(float(quick), margin, tau)  # a tail of astronomic levels cannot be held exactly
-        return int(quick)
-    gains = np.array([float(g)])
-    w_top, _, _, steps, _ = _margin_plan(P, Q, gains, float(margin), float(tau), compiled)
-    limits.check_time(f"margin {margin:g} 1/s at gain {g:g}", float(steps[0]) * limits.SECONDS_PER_TRACE_STEP)
-    trace = margin_count_at if steps[0] > INTERPRETED_STEPS else run(margin_count_at)
-    count = trace(P, Q, float(g), float(margin), float(tau), w_top, _budget(steps[0]))
-    if count < 0:
-        raise _trace_too_long(g, margin, _budget(steps[0]))
-    limits.chart_count(float(count), margin, tau)
-    return int(count)
+    Ps, Qs = run(shifted)(P, Q, float(margin))
+    gs = float(g) * math.exp(margin * tau)
+    try:
+        check_gain_range(Ps, Qs, gs, tau)
+    except InputError:  # the shifted gain overflows, or its bound on the crossings (loose) is beyond a count:
+        cell = chart(model, p, np.array([float(g)]), np.array([float(tau)]), margin, compiled=compiled)
+        return int(cell.counts[0, 0])  # the chart's trace counts (or refuses) exactly
+    return int(run(count_at)(Ps, Qs, gs, float(tau)))
 
 
 def is_stable(model: Model, p: np.ndarray, g: float, tau: float, margin: float = 0.0) -> bool:

@@ -370,7 +370,7 @@ def tail_data(Ps, Qs, g, alpha, w_top):
     arg = cmath.phase(r)
     out[TAIL_W] = w
     out[TAIL_TAU] = max(math.log(abs(r)) / alpha, 0.0)
-    out[TAIL_K] = math.floor((w * math.log(abs(r)) / alpha + arg) / TWO_PI)
+    out[TAIL_K] = np.floor((w * math.log(abs(r)) / alpha + arg) / TWO_PI)  # np.floor: a float, as large as H
     out[TAIL_ARG] = arg
     out[TAIL_RE] = r.real
     out[TAIL_IM] = r.imag
@@ -393,7 +393,9 @@ def tail_levels(Ps, Qs, g, alpha, tail, tau):
         return 0.0
     w = _log_ratio_root(Ps, Qs, g, tail[TAIL_W], alpha * tau)
     h, _ = _tail_h(Ps, Qs, g, alpha, tail, w)
-    return max(math.floor(h / TWO_PI) - tail[TAIL_K], 0.0)
+    # np.floor, not math.floor: compiled, math.floor gives an int64, which wraps beyond 9.2e18 levels (a margin
+    # of 12.7 1/s at 18 s on the oscillator has about 4e49) and the count came out small (8)
+    return max(np.floor(h / TWO_PI) - tail[TAIL_K], 0.0)
 
 
 @njit(cache=True)
@@ -495,22 +497,3 @@ def margin_intervals(Ps, Qs, g, alpha, n0, taus, changes, tail, lo, hi):
         tail_done = levels
         x = end
     return out[:n_out]
-
-
-@njit(cache=True)
-def margin_count_at(P, Q, g, alpha, tau, w_top, max_steps):
-    """Roots with ``Re s >= -alpha`` of ``P + g e^{-s tau} Q`` at one point (``w_top`` from ``tail_start``), as a
-    float (exact below ``limits.MAX_COUNT``).
-
-    -1 if the head trace would take more than ``max_steps`` steps.
-    """
-    Ps, Qs = shifted(P, Q, alpha)
-    n0 = count_at_zero(Ps, Qs, g)
-    if g == 0.0 or tau <= 0.0:
-        return float(n0)
-    iv = head_intervals(Ps, Qs, g, alpha, tau, w_top)
-    taus, _, changes, steps = head_events(Ps, Qs, g, alpha, tau, iv, max_steps)
-    if steps < 0:
-        return -1.0
-    tail = tail_data(Ps, Qs, g, alpha, w_top)
-    return float(n0 + head_count(taus, changes, tau)) + 2.0 * tail_levels(Ps, Qs, g, alpha, tail, tau)
