@@ -198,3 +198,28 @@ def test_a_gain_delay_maps_columns_interpreted_equal_the_compiled_ones() -> None
         np.testing.assert_allclose(y, x, rtol=1e-12, atol=1e-14)
     assert 0 < int(np.sum(a[0] == 0)) < a[0].size
     assert not compile_for(chart.interpreted_seconds(200, 200, degree=4))
+
+
+SEARCH_PROBE = r"""
+from halfcar_sym import load_model
+from halfcar_sym.response.optimise import optimise
+
+m = load_model("halfcar")
+r = optimise(m, m.parameters())
+result = [r.gain, r.delay, r.objective]
+"""
+
+
+def test_a_search_of_the_default_size_compiles_only_its_objective(tmp_path) -> None:
+    """From an empty numba cache: ``optimise`` at its defaults runs its counts and stable intervals interpreted
+    (about 1.5 s estimated), so it compiles the objective's response kernels alone, and finds the optimum the
+    compiled search finds, to the last digit."""
+    from halfcar_sym.response.optimise import SearchSettings, optimise, search_compiled
+
+    compiled, found = compiled_by(SEARCH_PROBE, tmp_path)
+    ours = {name for name in compiled if name.startswith("halfcar_sym")}
+    assert ours == {"halfcar_sym.runtime.frf_from_coeffs", "halfcar_sym.runtime.horner", "halfcar_sym.runtime.ratio"}
+    reference = optimise(HALFCAR, P_HALFCAR, compiled=True)
+    assert found == [reference.gain, reference.delay, reference.objective]
+    settings = SearchSettings()
+    assert not search_compiled(HALFCAR, P_HALFCAR, settings) and search_compiled(HALFCAR, P_HALFCAR, settings, cars=1)

@@ -31,7 +31,7 @@ def optimum_section(ctx: Context) -> str:
     """The optimum under each norm, and the paper's point evaluated the same way."""
     rows = []
     for norm in NORMS:
-        result = optimise(ctx.model, ctx.p, paper_objective(norm), reference=PAPER_POINT)
+        result = optimise(ctx.model, ctx.p, paper_objective(norm), reference=PAPER_POINT, compiled=True)
         ctx.optima[norm] = result
         rows.append([
             norm, num(result.gain, 6), num(result.delay, 5), num(result.objective, 5), num(result.passive_objective, 5),

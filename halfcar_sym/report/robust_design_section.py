@@ -91,7 +91,7 @@ def paper_nominal(model: Model) -> tuple[OptimumResult, SweepCheck]:
 
     p = model.parameters()
     settings = SearchSettings()
-    result = optimise(model, p, paper_objective("peak"), settings)
+    result = optimise(model, p, paper_objective("peak"), settings, compiled=True)  # one of the report's many
     check = verify_by_sweep(model.name, p, robust_specs(model, WIDTH), result.gain, result.delay, settings.margin,
                             VERIFY_SAMPLES, settings.seed + 1)
     return result, check

@@ -55,6 +55,7 @@ import numpy as np
 
 from halfcar_sym.core import limits
 from halfcar_sym.core.errors import InfeasibleError
+from halfcar_sym.core.interpret import compile_for
 from halfcar_sym.core.loader import Model
 from halfcar_sym.core.params import ParameterError
 from halfcar_sym.response.constraints import Constraints, Limit, limit_pieces, single_loop_limits
@@ -260,12 +261,13 @@ class OptimumResult:
 
 
 def stable_pieces(
-    model: Model, p: np.ndarray, g: float, delay_bounds: tuple[float, float], margin: float, inward: float
+    model: Model, p: np.ndarray, g: float, delay_bounds: tuple[float, float], margin: float, inward: float,
+    compiled: bool = True,
 ) -> list[tuple[float, float]]:
     """Delay intervals within ``delay_bounds`` where ``g`` is stable with ``margin``, ends moved inward."""
     tlo, thi = delay_bounds
     pieces = []
-    for a, b in chart.stable_delay_intervals(model, p, g, thi, margin=margin):
+    for a, b in chart.stable_delay_intervals(model, p, g, thi, margin=margin, compiled=compiled):
         a, b = max(float(a), tlo), min(float(b), thi)
         if a > tlo:
             a += inward
@@ -274,6 +276,21 @@ def stable_pieces(
         if b >= a:
             pieces.append((a, b))
     return pieces
+
+
+#: Stable-interval calls of one polish, about (golden-section steps; 42 measured at the defaults).
+POLISH_INTERVALS = 60
+
+
+def search_compiled(model: Model, p: np.ndarray, settings: SearchSettings, cars: int = 0) -> bool:
+    """Whether a search's counts and stable intervals run compiled: when running them interpreted is estimated
+    (``chart.count_seconds``, ``chart.intervals_seconds``) above ``core.interpret.INTERPRET_SECONDS``, less than
+    compiling them takes (10-13 s from an empty cache).  At the defaults, one car: about 1.5 s interpreted."""
+    degree = chart.characteristic_polynomials(model, p)[0].shape[0] - 1
+    each = 1 + cars
+    counts = settings.population * (settings.maxiter + 1) * each * chart.count_seconds(degree)
+    intervals = (settings.scan_gains + POLISH_INTERVALS) * each * chart.intervals_seconds(degree, settings.margin)
+    return compile_for(counts + intervals)
 
 
 def intersect(a: Sequence[tuple[float, float]], b: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
@@ -295,6 +312,7 @@ class FeasibleSet:
     """Where a point is feasible: stable with the margin for the nominal car and every car of ``cars``, and the limits.
 
     ``cars``: extra parameter arrays (rows) that must be stable too (a robust set); ``None``: the nominal car only.
+    ``compiled``: how the counts and intervals run (``search_compiled``).
     """
 
     model: Model
@@ -302,16 +320,18 @@ class FeasibleSet:
     settings: SearchSettings
     constraints: Constraints | None = None
     cars: np.ndarray | None = None
+    compiled: bool = True
 
     def pieces(self, g: float, inward: float) -> list[tuple[float, float]]:
         """The delays of the bounds where ``g`` is feasible: exact stable intervals (intersected over the cars),
         ends moved inward, then the parts where the limits hold."""
         s = self.settings
-        pieces = stable_pieces(self.model, self.p, g, s.delay_bounds, s.margin, inward)
+        pieces = stable_pieces(self.model, self.p, g, s.delay_bounds, s.margin, inward, self.compiled)
         for car in () if self.cars is None else self.cars:
             if not pieces:
                 break
-            pieces = intersect(pieces, stable_pieces(self.model, car, g, s.delay_bounds, s.margin, inward))
+            pieces = intersect(pieces, stable_pieces(self.model, car, g, s.delay_bounds, s.margin, inward,
+                                                     self.compiled))
         if self.constraints is not None and pieces:
             pieces = limit_pieces(self.constraints, g, pieces, inward)
         return pieces
@@ -319,11 +339,11 @@ class FeasibleSet:
     def unstable(self, g: float, tau: float) -> float:
         """Roots at ``Re s >= -margin`` of the nominal car; if none, the cars not (yet) found stable, in order."""
         margin = self.settings.margin
-        n = float(chart.unstable_count(self.model, self.p, g, tau, margin=margin))
+        n = float(chart.unstable_count(self.model, self.p, g, tau, margin=margin, compiled=self.compiled))
         if n > 0 or self.cars is None:
             return n
         for i, car in enumerate(self.cars):
-            if chart.unstable_count(self.model, car, g, tau, margin=margin) > 0:
+            if chart.unstable_count(self.model, car, g, tau, margin=margin, compiled=self.compiled) > 0:
                 return float(len(self.cars) - i)
         return 0.0
 
@@ -427,10 +447,11 @@ class _Search:
     log: SearchLog = field(default_factory=SearchLog)
     constraints: Constraints | None = None
     cars: np.ndarray | None = None
+    compiled: bool = True
 
     @property
     def feasible(self) -> FeasibleSet:
-        return FeasibleSet(self.model, self.p, self.settings, self.constraints, self.cars)
+        return FeasibleSet(self.model, self.p, self.settings, self.constraints, self.cars, self.compiled)
 
     @property
     def passive_start(self) -> tuple[float, float] | None:
@@ -604,6 +625,7 @@ def optimise(
     excitation: Excitation | None = None,
     cars: np.ndarray | None = None,
     objective: Objective | None = None,
+    compiled: bool | None = None,
 ) -> OptimumResult:
     """The verified-feasible minimum of ``J`` over the bounds, with the passive and ``reference`` points beside it.
 
@@ -611,6 +633,8 @@ def optimise(
     limits to respect at the lines of ``excitation`` (default: the objective's excitation).
     ``cars``: parameter arrays (rows) that must be stable with the margin too (``response.robust``);
     ``objective``: the ``J`` to minimise if not the nominal car's (e.g. a worst case over cars).
+    ``compiled``: the counts and stable intervals compiled (``True``), interpreted (``False``), or by the
+    search's size (``None``, ``search_compiled``); a caller that runs many searches passes ``True``.
     """
     spec = (spec or ObjectiveSpec()).for_model(model)
     settings = settings or SearchSettings()
@@ -625,7 +649,9 @@ def optimise(
     per = spec.frequencies_per_evaluation * (1 + len(design_limits))
     limits.search_time(per, settings.evaluations)
     J = objective if objective is not None else Objective(model, p, spec)
-    search = _Search(model, p, J, settings, constraints=constraints, cars=cars)
+    if compiled is None:
+        compiled = search_compiled(model, p, settings, 0 if cars is None else len(cars))
+    search = _Search(model, p, J, settings, constraints=constraints, cars=cars, compiled=compiled)
     best = search.global_stage()
     found = search.polish(best) if settings.polish and best is not None else None
     if found is None:

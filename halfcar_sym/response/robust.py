@@ -197,7 +197,7 @@ def _search(model: Model, p: np.ndarray, spec: ObjectiveSpec, settings: SearchSe
     rows = cars.cars
     J = None if over == "nominal" else SetObjective(
         model, p, spec, cars.samples if over == "mean" else rows, over)
-    return optimise(model, p, spec, settings, None, *limits_and_excitation, cars=rows, objective=J)
+    return optimise(model, p, spec, settings, None, *limits_and_excitation, cars=rows, objective=J, compiled=True)
 
 
 def optimise_robust(model: Model, p: np.ndarray, model_ref: str, specs: Sequence, spec: ObjectiveSpec | None = None,
@@ -216,7 +216,7 @@ def optimise_robust(model: Model, p: np.ndarray, model_ref: str, specs: Sequence
     settings = settings or SearchSettings()
     spec = (spec or ObjectiveSpec()).for_model(model)
     extra = (tuple(design_limits), excitation)
-    nominal = optimise(model, p, spec, settings, None, *extra)
+    nominal = optimise(model, p, spec, settings, None, *extra, compiled=True)  # the rounds compile anyway
     seed, margin = int(settings.seed), settings.margin
     nominal_check = verify_by_sweep(model_ref, p, specs, nominal.gain, nominal.delay, margin, verify_samples,
                                     seed + 1, client)

@@ -76,6 +76,15 @@ TRACE_FACTOR = 100.0
 TRACE_SLACK = 1_000_000
 
 
+#: Planned margin-trace steps above which interpreted stable intervals run their trace compiled (20 us a step).
+INTERPRETED_TRACE_STEPS = 5_000
+#: One interpreted count at the reference degree (s; 0.5 ms measured, with a margin the same after the shift), and
+#: one interpreted call of ``stable_delay_intervals`` (0.5 ms; with a margin, plan and trace, 2-5 ms).
+INTERPRETED_COUNT_SECONDS = 0.6e-3
+INTERPRETED_INTERVALS_SECONDS = 0.6e-3
+INTERPRETED_MARGIN_INTERVALS_SECONDS = 5.0e-3
+
+
 #: A chart's interpreted time, to choose how it runs (``core.interpret.compile_for``), measured on 2 cores for a
 #: characteristic polynomial of degree ``REFERENCE_DEGREE`` (the half-car; 400 x 400: 0.78 s, with margin 0.5 1/s:
 #: 1.7 s): per gain column, per margin plan of a gain, per margin-trace step, per cell (s).  A column's root
@@ -96,6 +105,18 @@ def interpreted_seconds(n_gains: int, n_delays: int, margin: float = 0.0, steps:
     r = max(degree, 1) / REFERENCE_DEGREE
     per_column = INTERPRETED_COLUMN_SECONDS * r * r + n_delays * INTERPRETED_CELL_SECONDS * r
     return n_gains * per_column + (steps * INTERPRETED_STEP_SECONDS * r if margin > 0.0 else 0.0)
+
+
+def count_seconds(degree: int = REFERENCE_DEGREE) -> float:
+    """Estimated time (s) of one ``unstable_count`` run interpreted (root isolation: as the degree squared)."""
+    r = max(degree, 1) / REFERENCE_DEGREE
+    return INTERPRETED_COUNT_SECONDS * r * r
+
+
+def intervals_seconds(degree: int = REFERENCE_DEGREE, margin: float = 0.0) -> float:
+    """Estimated time (s) of one ``stable_delay_intervals`` run interpreted."""
+    r = max(degree, 1) / REFERENCE_DEGREE
+    return (INTERPRETED_MARGIN_INTERVALS_SECONDS if margin > 0.0 else INTERPRETED_INTERVALS_SECONDS) * r * r
 
 
 def plan_seconds(degree: int = REFERENCE_DEGREE) -> float:
@@ -264,20 +285,26 @@ def _margin_column_intervals(P, Q, g, alpha, lo, hi, w_top, max_steps):
 
 
 def stable_delay_intervals(
-    model: Model, p: np.ndarray, g: float, tau_max: float, margin: float = 0.0
+    model: Model, p: np.ndarray, g: float, tau_max: float, margin: float = 0.0, *, compiled: bool = True
 ) -> list[tuple[float, float]]:
-    """Delay intervals in ``[0, tau_max]`` (s) on which every root has ``Re s < -margin``; exact crossing ends."""
+    """Delay intervals in ``[0, tau_max]`` (s) on which every root has ``Re s < -margin``; exact crossing ends.
+
+    ``compiled=False`` runs the kernels interpreted (about 0.5 ms, with a margin 2-5 ms); a margin trace of
+    more than ``INTERPRETED_TRACE_STEPS`` steps runs compiled either way.
+    """
     _check(g, tau_max, margin)
     P, Q = characteristic_polynomials(model, p)
     check_gain_range(P, Q, g)
+    run = runner(compiled)
     if margin == 0.0:
-        pp, qq = crossing_polynomials(P, Q)
-        rows = _axis_intervals(P, Q, pp, qq, float(g), 0.0, float(tau_max))
+        pp, qq = run(crossing_polynomials)(P, Q)
+        rows = run(_axis_intervals)(P, Q, pp, qq, float(g), 0.0, float(tau_max))
         return [(float(a), float(b)) for a, b in rows]
-    w_top, _, _, plan_steps, _ = _margin_plan(P, Q, np.array([float(g)]), float(margin), float(tau_max))
+    w_top, _, _, plan_steps, _ = _margin_plan(P, Q, np.array([float(g)]), float(margin), float(tau_max), compiled)
     steps = float(plan_steps[0])
     limits.check_time(f"margin {margin:g} 1/s at gain {g:g}", steps * limits.SECONDS_PER_TRACE_STEP)
-    rows, used = _margin_column_intervals(P, Q, float(g), float(margin), 0.0, float(tau_max), w_top, _budget(steps))
+    trace = runner(compiled or steps > INTERPRETED_TRACE_STEPS)(_margin_column_intervals)
+    rows, used = trace(P, Q, float(g), float(margin), 0.0, float(tau_max), w_top, _budget(steps))
     if used < 0:
         raise _trace_too_long(g, margin, _budget(steps))
     return [(float(a), float(b)) for a, b in rows]
@@ -709,8 +736,10 @@ __all__ = [
     "ChartResult",
     "chart",
     "count_from_events",
+    "count_seconds",
     "interpreted_seconds",
     "intervals_from_events",
+    "intervals_seconds",
     "is_stable",
     "stable_delay_intervals",
     "unstable_count",

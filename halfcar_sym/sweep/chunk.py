@@ -97,7 +97,7 @@ def optimise_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: f
 
     bound = gain_bound(model, p)
     try:
-        best = optimise.optimise(model, p, objective)
+        best = optimise.optimise(model, p, objective, compiled=True)  # a search per sample
     except optimise.NoFeasiblePoint:
         return {**_failed("optimise"), "gain_bound": bound}
     return {
