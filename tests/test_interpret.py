@@ -76,6 +76,10 @@ def test_interpreted_unstable_count_with_a_margin_equals_the_compiled_one(margin
     for g, tau in [(-155000.0, 0.02), (-120000.0, 0.03), (50000.0, 0.1)]:
         assert (chart.unstable_count(HALFCAR, P_HALFCAR, g, tau, margin, compiled=False)
                 == chart.unstable_count(HALFCAR, P_HALFCAR, g, tau, margin))
+        a = chart.stable_delay_intervals(HALFCAR, P_HALFCAR, g, 0.15, margin)
+        b = chart.stable_delay_intervals(HALFCAR, P_HALFCAR, g, 0.15, margin, compiled=False)
+        assert len(a) == len(b)
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-15)
 
 
 def test_interpreted_kernels_of_a_model_run_its_kernels_interpreted() -> None:
@@ -223,3 +227,28 @@ def test_a_search_of_the_default_size_compiles_only_its_objective(tmp_path) -> N
     assert found == [reference.gain, reference.delay, reference.objective]
     settings = SearchSettings()
     assert not search_compiled(HALFCAR, P_HALFCAR, settings) and search_compiled(HALFCAR, P_HALFCAR, settings, cars=1)
+
+
+def test_a_sweeps_pass_interpreted_equals_the_compiled_pass() -> None:
+    """64 cars of the half-car's +-10 % ``ke`` and ``me``: the same counts, bounds and intervals, the abscissa to
+    rounding; a sweep of a few hundred samples runs so, a larger one and the ``optimise`` analysis compile."""
+    from halfcar_sym.sweep.config import sweep_compiled
+    from halfcar_sym.sweep.stability import stability_rows
+
+    rng = np.random.default_rng(3)
+    rows = np.tile(P_HALFCAR, (64, 1))
+    for name in ("ke", "me"):
+        rows[:, HALFCAR.param_names.index(name)] *= rng.uniform(0.9, 1.1, 64)
+
+    def no_fallback(p):
+        raise AssertionError("every sample of this set goes through the pass")
+
+    a = stability_rows(HALFCAR, rows, -147817.0, 0.0241, 0.2, no_fallback, compiled=True)
+    b = stability_rows(HALFCAR, rows, -147817.0, 0.0241, 0.2, no_fallback, compiled=False)
+    for name in ("stable", "unstable_roots", "gain_bound"):
+        np.testing.assert_array_equal(b[name], a[name], err_msg=name)
+    for name in ("spectral_abscissa", "rightmost_frequency", "delay_interval_lo", "delay_interval_hi"):
+        np.testing.assert_allclose(b[name], a[name], rtol=1e-12, atol=1e-12, equal_nan=True, err_msg=name)
+    assert 0 < int(np.sum(a["stable"])) < 64
+    assert not sweep_compiled("stability", 64) and not sweep_compiled("stability", 400)
+    assert sweep_compiled("stability", 1000) and sweep_compiled("optimise", 1)

@@ -137,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
 
     _imports(args.format, distributed=True)
     from halfcar_sym.sweep.cluster import SchedulerUnreachable, WarmKernels, WorkerSetupError, connect, start_warming
+    from halfcar_sym.sweep.config import sweep_compiled
     from halfcar_sym.sweep.run import check_folder, module_text, run_sweep
 
     config = None if needs_optimum(args) else build_config(args)
@@ -149,8 +150,9 @@ def run(args: argparse.Namespace) -> int:
                 warming: list = []
 
                 def warm(model: str) -> None:
-                    warming.extend(start_warming(client, WarmKernels(model, args.analysis, 0.0, 0.0,
-                                                                     DEFAULT_DELAY_MAX, module_text(model))))
+                    warming.extend(start_warming(client, WarmKernels(
+                        model, args.analysis, 0.0, 0.0, DEFAULT_DELAY_MAX, module_text(model),
+                        sweep_compiled(args.analysis, args.samples))))
 
                 config = build_config(args, before_optimum=warm)
                 if args.out is not None:

@@ -131,12 +131,13 @@ def _sample(row_fn: Callable[..., dict], model: Model, p: np.ndarray, g: float, 
 
 def run_chunk(
     model_name: str, rows: np.ndarray, g: float, tau: float, analysis: str = "stability",
-    delay_max: float = DEFAULT_DELAY_MAX, objective: ObjectiveSpec | None = None,
+    delay_max: float = DEFAULT_DELAY_MAX, objective: ObjectiveSpec | None = None, compiled: bool = True,
 ) -> Table:
     """Results of ``analysis`` for every parameter row (``rows``: samples x model parameters).
 
     A pure function of its arguments; the columns are ``RESULT_COLUMNS[analysis]``.
-    ``objective`` is the ``optimise`` analysis' J (``None``: the library's default).
+    ``objective`` is the ``optimise`` analysis' J (``None``: the library's default); ``compiled``: the
+    ``stability`` pass compiled or interpreted (``SweepConfig.compiled``).
     """
     model = load_model(model_name)
     row_fn = ROW_FUNCTIONS[analysis]
@@ -145,7 +146,7 @@ def run_chunk(
     rows = np.asarray(rows, dtype=np.float64)
     if analysis == "stability":  # one compiled pass; rows it cannot verify go through stability_row
         return stability_rows(model, rows, g, tau, delay_max,
-                              lambda p: _sample(row_fn, model, p, g, tau, delay_max, analysis))
+                              lambda p: _sample(row_fn, model, p, g, tau, delay_max, analysis), compiled)
     out = [_sample(row_fn, model, np.ascontiguousarray(r), g, tau, delay_max, analysis) for r in rows]
     table: Table = {}
     for name, kind in RESULT_COLUMNS[analysis]:
@@ -155,10 +156,11 @@ def run_chunk(
     return table
 
 
-def warm_up(model_name: str, analysis: str, g: float, tau: float, delay_max: float) -> None:
-    """Compile (or load from numba's cache) every kernel ``analysis`` uses, with one nominal sample."""
+def warm_up(model_name: str, analysis: str, g: float, tau: float, delay_max: float, compiled: bool = True) -> None:
+    """Compile (or load from numba's cache) every kernel ``analysis`` uses, with one nominal sample
+    (``compiled=False``: the sweep's passes run interpreted, and this imports what they need, nothing more)."""
     model = load_model(model_name)
-    run_chunk(model_name, model.defaults[None, :], g, tau, analysis, delay_max)
+    run_chunk(model_name, model.defaults[None, :], g, tau, analysis, delay_max, compiled=compiled)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -198,7 +200,7 @@ def chunk_table(config: SweepConfig, index: int, values: np.ndarray) -> Table:
     for k, name in enumerate(config.varied):
         table[name] = values[:, k].copy()
     table.update(run_chunk(config.model, rows, config.gain, config.delay, config.analysis, config.delay_max,
-                           config.objective))
+                           config.objective, config.compiled))
     return table
 
 

@@ -64,10 +64,11 @@ class WarmKernels(WorkerPlugin):
     name = "halfcar-sweep-warm-kernels"
 
     def __init__(self, model: str, analysis: str, gain: float, delay: float, delay_max: float,
-                 module_text: str | None = None) -> None:
+                 module_text: str | None = None, compiled: bool = True) -> None:
         self.model, self.analysis = model, analysis
         self.gain, self.delay, self.delay_max = gain, delay, delay_max
         self.module_text = module_text  # a model file's generated module, installed into each worker's cache
+        self.compiled = compiled  # False: the sweep's passes run interpreted, nothing to compile
 
     def setup(self, worker: Any = None) -> None:
         import numba
@@ -80,7 +81,7 @@ class WarmKernels(WorkerPlugin):
 
             install_module(self.model, self.module_text)
 
-        warm_up(self.model, self.analysis, self.gain, self.delay, self.delay_max)
+        warm_up(self.model, self.analysis, self.gain, self.delay, self.delay_max, self.compiled)
         with contextlib.suppress(ImportError):  # the Parquet writer, imported once here rather than in a task
             import pyarrow.parquet  # noqa: F401
 

@@ -11,11 +11,13 @@ from dataclasses import dataclass
 
 from halfcar_sym import __version__
 from halfcar_sym.core import limits
+from halfcar_sym.core.interpret import compile_for
 from halfcar_sym.core.loader import load_model
 from halfcar_sym.core.params import ParameterError
 from halfcar_sym.response.objective import ObjectiveSpec
 from halfcar_sym.sweep.files import Schema
 from halfcar_sym.sweep.sampling import VarySpec
+from halfcar_sym.sweep.stability import INTERPRETED_SAMPLE_SECONDS
 
 ANALYSES = ("stability", "optimise")
 DEFAULT_DELAY_MAX = 0.2  # s
@@ -62,6 +64,13 @@ HISTOGRAMS = {
 }
 
 
+def sweep_compiled(analysis: str, samples: int) -> bool:
+    """Whether a sweep's passes run compiled: a ``stability`` sweep whose samples take at most
+    ``core.interpret.INTERPRET_SECONDS`` interpreted runs interpreted (nothing for the workers to compile);
+    the ``optimise`` analysis compiles (a search per sample)."""
+    return analysis != "stability" or compile_for(samples * INTERPRETED_SAMPLE_SECONDS)
+
+
 def default_chunk(samples: int) -> int:
     """Samples per chunk when none is given: ``samples / 10`` rounded up to a multiple of 1000, in 1000 .. 10 000.
 
@@ -91,6 +100,11 @@ class SweepConfig:
     delay_max: float | None = None  # s; None: max(DEFAULT_DELAY_MAX, 2 * delay)
     fmt: str = "parquet"
     objective: ObjectiveSpec | None = None  # J of the optimise analysis (None: the library's default)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the chunks' passes run compiled (``sweep_compiled``)."""
+        return sweep_compiled(self.analysis, self.samples)
 
     def __post_init__(self) -> None:
         if self.delay_max is None:

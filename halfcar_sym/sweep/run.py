@@ -148,7 +148,7 @@ def sweep_results(
     from halfcar_sym.sweep.cluster import WarmKernels, map_chunks, unwarm_workers, warm_workers
 
     plugin = WarmKernels(config.model, config.analysis, config.gain, config.delay, config.delay_max,
-                         module_text(config.model))
+                         module_text(config.model), config.compiled)
     warm_workers(client, plugin)  # type: ignore[arg-type]
     results = map_chunks(client, run_task, tasks, f"halfcar-sweep-{uuid.uuid4().hex[:12]}", window)  # type: ignore
     try:

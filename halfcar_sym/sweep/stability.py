@@ -21,6 +21,7 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
+from halfcar_sym.core.interpret import runner
 from halfcar_sym.core.loader import Model
 from halfcar_sym.stability.abscissa import verified_abscissa
 from halfcar_sym.stability.chart import _intervals  # the kernel behind chart.intervals_from_events
@@ -105,10 +106,19 @@ def _from_rows(out: list[dict]) -> Table:
     return table
 
 
+#: One sample's pass run interpreted (s; 4.1 ms measured on the half-car): a sweep of a few hundred samples is
+#: done before its kernels (about 10 s) would have compiled.
+INTERPRETED_SAMPLE_SECONDS = 5.0e-3
+
+
 def stability_rows(
-    model: Model, rows: np.ndarray, g: float, tau: float, delay_max: float, fallback: Callable[[np.ndarray], dict]
+    model: Model, rows: np.ndarray, g: float, tau: float, delay_max: float, fallback: Callable[[np.ndarray], dict],
+    compiled: bool = True,
 ) -> Table:
-    """The ``stability`` columns of every parameter row; ``fallback(p)`` gives a row the fast pass cannot verify."""
+    """The ``stability`` columns of every parameter row; ``fallback(p)`` gives a row the fast pass cannot verify.
+
+    ``compiled=False``: the pass runs interpreted (``core.interpret``), the same numbers to rounding.
+    """
     n = rows.shape[0]
     if n == 0:
         return _from_rows([])
@@ -120,12 +130,13 @@ def stability_rows(
     count, n0 = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
     starts = np.zeros(n + 1, dtype=np.int64)
     lo, hi = np.empty(n), np.empty(n)
+    run = runner(compiled)
     try:
-        ev_t, ev_c = _chunk(
+        ev_t, ev_c = run(_chunk)(
             Ps, Qs, float(g), float(tau), float(delay_max), ok, abscissa, frequency, count, bound, n0, starts,
             np.empty(4 * n + 16), np.empty(4 * n + 16, dtype=np.int64),
         )
-        values, offsets = _chunk_intervals(n0, starts, ev_t, ev_c, float(tau), float(delay_max), lo, hi)
+        values, offsets = run(_chunk_intervals)(n0, starts, ev_t, ev_c, float(tau), float(delay_max), lo, hi)
     except ArithmeticError:  # a sample the compiled pass cannot take (e.g. a division by zero): all go one by one
         return _from_rows([fallback(np.ascontiguousarray(r)) for r in rows])
     table: Table = {
