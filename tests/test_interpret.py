@@ -252,3 +252,21 @@ def test_a_sweeps_pass_interpreted_equals_the_compiled_pass() -> None:
     assert 0 < int(np.sum(a["stable"])) < 64
     assert not sweep_compiled("stability", 64) and not sweep_compiled("stability", 400)
     assert sweep_compiled("stability", 1000) and sweep_compiled("optimise", 1)
+
+
+def test_halfcar_kernels_overrides_every_choice_by_size(monkeypatch) -> None:
+    """``HALFCAR_KERNELS=compiled|interpreted`` decides where the sizes would; a caller's own choice still wins; a
+    bad value is one line and exit 2 from any command that would choose."""
+    from halfcar_sym.core.interpret import compile_for
+    from tests.cli_helpers import run_main
+
+    monkeypatch.setenv("HALFCAR_KERNELS", "compiled")
+    assert compile_for(0.0) and not compile_for(0.0, False)
+    monkeypatch.setenv("HALFCAR_KERNELS", "interpreted")
+    assert not compile_for(1e9) and compile_for(1e9, True)
+    monkeypatch.setenv("HALFCAR_KERNELS", " Auto ")
+    assert not compile_for(1.0) and compile_for(3.0)
+    monkeypatch.setenv("HALFCAR_KERNELS", "fast")
+    code, out, err = run_main(["scan", "--gain", "-1e5", "1e5", "--delay", "0", "0.1", "--grid", "4", "4",
+                               "--out", "never-written"])
+    assert code == 2 and out == "" and err.count("\n") == 1 and "HALFCAR_KERNELS='fast'" in err

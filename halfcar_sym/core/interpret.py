@@ -19,17 +19,23 @@ at most ``INTERPRET_SECONDS`` (less than compiling its kernels would take from
 an empty cache), compiled otherwise.  The choice depends on the sizes alone,
 never on what a cache holds, so a command computes the same way on every
 machine; interpreted and compiled results agree to rounding (counts exactly).
+``HALFCAR_KERNELS=compiled`` (or ``interpreted``) in the environment makes
+every such choice one way: for someone who runs the same search many times
+on one machine, compiled once is cheaper.
 """
 
 from __future__ import annotations
 
 import functools
+import os
 import types
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numba.core.registry import CPUDispatcher
+
+from halfcar_sym.core.errors import InputError
 
 
 def is_kernel(obj: Any) -> bool:
@@ -40,6 +46,10 @@ def is_kernel(obj: Any) -> bool:
 #: Estimated interpreted seconds up to which ``compile_for`` interprets: compiling the kernels of a
 #: chart or a count takes 3-15 s on 2 cores from an empty cache.
 INTERPRET_SECONDS = 2.0
+
+#: The environment variable that overrides the choice by size, and its values.
+KERNELS_VARIABLE = "HALFCAR_KERNELS"
+KERNELS_SETTINGS = ("auto", "compiled", "interpreted")
 
 _CLONES: dict[int, types.FunctionType] = {}
 
@@ -95,7 +105,20 @@ def runner(compiled: bool) -> Callable[[Callable], Callable]:
     return _as_compiled if compiled else interpreted
 
 
+def kernels_setting() -> str:
+    """``HALFCAR_KERNELS`` (``auto`` when unset): ``compiled`` or ``interpreted`` overrides every choice by size."""
+    value = os.environ.get(KERNELS_VARIABLE, "auto").strip().lower() or "auto"
+    if value not in KERNELS_SETTINGS:
+        raise InputError(f"{KERNELS_VARIABLE}={value!r}: expected one of {', '.join(KERNELS_SETTINGS)}")
+    return value
+
+
 def compile_for(seconds: float, compiled: bool | None = None) -> bool:
     """Whether work estimated to take ``seconds`` (s) interpreted runs compiled: ``compiled`` if the caller chose,
-    else when the estimate is above ``INTERPRET_SECONDS``."""
-    return (not seconds <= INTERPRET_SECONDS) if compiled is None else bool(compiled)
+    else as ``HALFCAR_KERNELS`` says, else (``auto``) when the estimate is above ``INTERPRET_SECONDS``."""
+    if compiled is not None:
+        return bool(compiled)
+    setting = kernels_setting()
+    if setting != "auto":
+        return setting == "compiled"
+    return not seconds <= INTERPRET_SECONDS
