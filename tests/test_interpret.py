@@ -218,7 +218,7 @@ def test_a_search_of_the_default_size_compiles_only_its_objective(tmp_path) -> N
     """From an empty numba cache: ``optimise`` at its defaults runs its counts and stable intervals interpreted
     (about 1.5 s estimated), so it compiles the objective's response kernels alone, and finds the optimum the
     compiled search finds, to the last digit."""
-    from halfcar_sym.response.optimise import SearchSettings, optimise, search_compiled
+    from halfcar_sym.response.optimise import SearchSettings, optimise, search_compiled, search_seconds
 
     compiled, found = compiled_by(SEARCH_PROBE, tmp_path)
     ours = {name for name in compiled if name.startswith("halfcar_sym")}
@@ -226,7 +226,24 @@ def test_a_search_of_the_default_size_compiles_only_its_objective(tmp_path) -> N
     reference = optimise(HALFCAR, P_HALFCAR, compiled=True)
     assert found == [reference.gain, reference.delay, reference.objective]
     settings = SearchSettings()
-    assert not search_compiled(HALFCAR, P_HALFCAR, settings) and search_compiled(HALFCAR, P_HALFCAR, settings, cars=1)
+    once = search_seconds(HALFCAR, P_HALFCAR, settings)
+    assert 0.5 < once < 2.0 and not search_compiled(HALFCAR, P_HALFCAR, settings)
+    assert search_compiled(HALFCAR, P_HALFCAR, settings, cars=1)
+    assert search_compiled(HALFCAR, P_HALFCAR, settings, spent=once)
+
+
+def test_a_process_that_searches_again_compiles(monkeypatch) -> None:
+    """The first search of the default size runs interpreted and is booked; the second, whose estimate would take
+    the process past the budget, compiles, and finds the same optimum."""
+    from halfcar_sym.response import optimise as module
+
+    monkeypatch.setattr(module._Interpreted, "seconds", 0.0)
+    first = module.optimise(HALFCAR, P_HALFCAR)
+    booked = module._Interpreted.seconds
+    assert booked == module.search_seconds(HALFCAR, P_HALFCAR, module.SearchSettings())
+    second = module.optimise(HALFCAR, P_HALFCAR)
+    assert module._Interpreted.seconds == booked  # compiled: nothing more booked
+    assert (second.gain, second.delay, second.objective) == (first.gain, first.delay, first.objective)
 
 
 def test_a_sweeps_pass_interpreted_equals_the_compiled_pass() -> None:

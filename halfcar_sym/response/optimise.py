@@ -282,15 +282,29 @@ def stable_pieces(
 POLISH_INTERVALS = 60
 
 
-def search_compiled(model: Model, p: np.ndarray, settings: SearchSettings, cars: int = 0) -> bool:
-    """Whether a search's counts and stable intervals run compiled: when running them interpreted is estimated
-    (``chart.count_seconds``, ``chart.intervals_seconds``) above ``core.interpret.INTERPRET_SECONDS``, less than
-    compiling them takes (10-13 s from an empty cache).  At the defaults, one car: about 1.5 s interpreted."""
+def search_seconds(model: Model, p: np.ndarray, settings: SearchSettings, cars: int = 0) -> float:
+    """Estimated time (s) of a search's counts and stable intervals run interpreted (``chart.count_seconds``,
+    ``chart.intervals_seconds``; ``cars``: the cars of a robust set).  At the defaults, one car: about 1.5 s."""
     degree = chart.characteristic_polynomials(model, p)[0].shape[0] - 1
     each = 1 + cars
     counts = settings.population * (settings.maxiter + 1) * each * chart.count_seconds(degree)
     intervals = (settings.scan_gains + POLISH_INTERVALS) * each * chart.intervals_seconds(degree, settings.margin)
-    return compile_for(counts + intervals)
+    return counts + intervals
+
+
+def search_compiled(model: Model, p: np.ndarray, settings: SearchSettings, cars: int = 0, spent: float = 0.0
+                    ) -> bool:
+    """Whether a search runs its counts and stable intervals compiled: when ``spent`` (s, what this process has
+    run interpreted already) and the search's ``search_seconds`` come to more than
+    ``core.interpret.INTERPRET_SECONDS``, less than compiling them takes (10-13 s from an empty cache)."""
+    return compile_for(spent + search_seconds(model, p, settings, cars))
+
+
+class _Interpreted:
+    """What this process's searches have run interpreted (s): a process that searches again will search many
+    times (a notebook, a script, a test run), so once that reaches the budget its later searches compile."""
+
+    seconds = 0.0
 
 
 def intersect(a: Sequence[tuple[float, float]], b: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
@@ -634,7 +648,9 @@ def optimise(
     ``cars``: parameter arrays (rows) that must be stable with the margin too (``response.robust``);
     ``objective``: the ``J`` to minimise if not the nominal car's (e.g. a worst case over cars).
     ``compiled``: the counts and stable intervals compiled (``True``), interpreted (``False``), or by the
-    search's size (``None``, ``search_compiled``); a caller that runs many searches passes ``True``.
+    search's size and what this process has already run interpreted (``None``, ``search_compiled``: the
+    first search of the default size interprets, the next compiles); a caller that knows it will run many
+    searches passes ``True``.
     """
     spec = (spec or ObjectiveSpec()).for_model(model)
     settings = settings or SearchSettings()
@@ -650,7 +666,10 @@ def optimise(
     limits.search_time(per, settings.evaluations)
     J = objective if objective is not None else Objective(model, p, spec)
     if compiled is None:
-        compiled = search_compiled(model, p, settings, 0 if cars is None else len(cars))
+        cars_n = 0 if cars is None else len(cars)
+        compiled = search_compiled(model, p, settings, cars_n, _Interpreted.seconds)
+        if not compiled:
+            _Interpreted.seconds += search_seconds(model, p, settings, cars_n)
     search = _Search(model, p, J, settings, constraints=constraints, cars=cars, compiled=compiled)
     best = search.global_stage()
     found = search.polish(best) if settings.polish and best is not None else None
