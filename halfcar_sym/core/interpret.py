@@ -16,9 +16,10 @@ the compiled kernel.
 Work of a size known beforehand, such as a chart, can be left to
 ``compile_for(seconds)``: interpreted when its estimated interpreted time is
 at most ``INTERPRET_SECONDS`` (less than compiling its kernels would take from
-an empty cache), compiled otherwise.  The choice depends on the sizes alone,
-never on what a cache holds, so a command computes the same way on every
-machine; interpreted and compiled results agree to rounding (counts exactly).
+an empty cache), compiled otherwise.  The choice depends on the sizes (and, for
+a search, on what the process's earlier searches ran interpreted), never on
+what a cache holds, so a command computes the same way on every machine;
+interpreted and compiled results agree to rounding (counts exactly).
 ``HALFCAR_KERNELS=compiled`` (or ``interpreted``) in the environment makes
 every such choice one way: for someone who runs the same search many times
 on one machine, compiled once is cheaper.
