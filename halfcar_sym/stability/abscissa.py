@@ -38,7 +38,8 @@ from halfcar_sym.stability.polynomials import horner_complex, linear_combination
 STEPS = 2
 #: A corrector that lands within this fraction of the predicted move is accepted (else the step halves).
 ACCEPT = 0.5
-#: Aberth iterations; Newton iterations from a start, and as the corrector of a continuation step.
+#: Aberth iterations; Newton iterations from a start, and as the corrector of a continuation step (passed
+#: to kernels as ``np.int64``: numba compiles a kernel anew for each literal integer argument).
 ITERATIONS = 60
 NEWTON_ITERATIONS = 20
 CORRECTOR_ITERATIONS = 6
@@ -144,7 +145,7 @@ def follow(P, Q, g, t0, t1, s):
     """
     span = t1 - t0
     if span == 0.0:
-        return newton(P, Q, g, t1, s, NEWTON_ITERATIONS)
+        return newton(P, Q, g, t1, s, np.int64(NEWTON_ITERATIONS))
     t = t0
     h = span / STEPS
     done = 0.0
@@ -155,7 +156,7 @@ def follow(P, Q, g, t0, t1, s):
             h = span * (1.0 - done)
         v = _slope(P, Q, g, t, s)
         guess = s + h * v
-        new, ok = newton(P, Q, g, t + h, guess, CORRECTOR_ITERATIONS)
+        new, ok = newton(P, Q, g, t + h, guess, np.int64(CORRECTOR_ITERATIONS))
         if ok and abs(new - guess) <= ACCEPT * abs(h * v) + 1e-9 * max(1.0, abs(new)):
             s = new
             done = min(1.0, done + h / span)
@@ -226,7 +227,7 @@ def _from_limit(P, Q, g, tau, found, k):
         start = z0[i]
         if start.imag < -1e-9 * max(1.0, abs(start)):
             continue
-        s, ok = newton(P, Q, g, tau, start + tau * _slope(P, Q, g, 0.0, start), NEWTON_ITERATIONS)
+        s, ok = newton(P, Q, g, tau, start + tau * _slope(P, Q, g, 0.0, start), np.int64(NEWTON_ITERATIONS))
         before = k
         if ok:
             k = _add(found, k, s)
@@ -244,11 +245,11 @@ def _from_limit(P, Q, g, tau, found, k):
 def _real_pair(P, Q, g, tau, x, found, k):
     """The two real roots that a pair meeting on the real axis near ``x`` split into: Newton from ``x``,
     then Newton deflated by the first from ``x`` again."""
-    first, ok = newton(P, Q, g, tau, complex(x, 0.0), NEWTON_ITERATIONS)
+    first, ok = newton(P, Q, g, tau, complex(x, 0.0), np.int64(NEWTON_ITERATIONS))
     if not ok:
         return k
     k = _add(found, k, first)
-    s, ok = deflated_newton(P, Q, g, tau, complex(x, 0.0), first, NEWTON_ITERATIONS)
+    s, ok = deflated_newton(P, Q, g, tau, complex(x, 0.0), first, np.int64(NEWTON_ITERATIONS))
     return _add(found, k, s) if ok else k
 
 
@@ -307,7 +308,7 @@ def verified_abscissa(P, Q, g, tau, exact):
     uses the collocation); ``frequency`` is the rightmost root's ``|Im s|`` (rad/s).
     """
     found = np.empty(4 * P.shape[0] + 64, dtype=np.complex128)
-    k = _from_limit(P, Q, g, tau, found, 0)
+    k = _from_limit(P, Q, g, tau, found, np.int64(0))
     ok, top, freq = _checked(P, Q, g, tau, exact, found, k)
     if ok or tau == 0.0 or g == 0.0:
         return ok, top, freq

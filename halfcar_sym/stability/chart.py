@@ -234,7 +234,7 @@ def is_stable(model: Model, p: np.ndarray, g: float, tau: float, margin: float =
 def _intervals(n0, taus, changes, lo, hi):
     """Rows ``(a, b)``: delay intervals inside ``[lo, hi]`` where the count is 0 (see ``intervals_from_events``)."""
     out = np.empty((taus.shape[0] + 1, 2))
-    n_out = 0
+    n_out = np.int64(0)
     count = n0
     start = 0.0
     i = 0

@@ -307,8 +307,8 @@ def head_events(Ps, Qs, g, alpha, tau_max, iv, max_steps):
     buf_t = np.empty(16)
     buf_w = np.empty(16)
     buf_c = np.empty(16, dtype=np.int64)
-    n = 0
-    steps = 0
+    n = np.int64(0)
+    steps = np.int64(0)
     if g == 0.0 or tau_max <= 0.0:
         return buf_t[:0], buf_w[:0], buf_c[:0], steps
     t, ch = _real_root_event(Ps, Qs, g, alpha, tau_max)
@@ -471,7 +471,7 @@ def margin_intervals(Ps, Qs, g, alpha, n0, taus, changes, tail, lo, hi):
     next crossing after a stable start, never one by one.
     """
     out = np.empty((taus.shape[0] + 1, 2))
-    n_out = 0
+    n_out = np.int64(0)
     n_ev = taus.shape[0]
     i = 0
     x = 0.0

@@ -335,7 +335,7 @@ def rk4_delays(system, cols, harm, plan, start, outputs, G, samples, bound, sq):
     v, w, vs = np.zeros(ou + (5 if neutral else 3)), np.zeros(oz + 4 * nz), np.zeros(n + size + 1)
     MT, S, y = np.zeros((v.shape[0], w.shape[0])), np.zeros((8, n)), start.y0.copy()
     k_out, idx, slot, a = H - H, H, H % ring, 0.0
-    u1, du1 = _cosines(force, omega, phase, 0.0, False), _cosines(force, omega, phase, 0.0, True)
+    u1, du1 = _cosines(force, omega, phase, 0.0, np.False_), _cosines(force, omega, phase, 0.0, np.True_)
     for j in range(nz):
         sq[j] = 0.0
     for i in range(breaks.shape[0]):
@@ -399,7 +399,8 @@ def rk4_delays(system, cols, harm, plan, start, outputs, G, samples, bound, sq):
                     vs[q] = ca * y[q] + cb * w[n + q] + cc * w[q] + cd * w[2 * n + q]
                     out_y[k_out, q] = vs[q]
                 if nd:
-                    _past(sptr, t, t, 2, eps, max(0, idx - ring), idx - 1, delays, mem, neutral, vs, n - 2 * size)
+                    _past(sptr, t, t, np.int64(2), eps, max(0, idx - ring), idx - 1, delays, mem, neutral, vs,
+                          n - 2 * size)
                 vs[n + size] = 0.0
                 for j in range(force.shape[0]):
                     vs[n + size] += force[j] * math.cos(omega[j] * t + phase[j])
