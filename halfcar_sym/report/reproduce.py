@@ -13,6 +13,7 @@ anything of its own.
 from __future__ import annotations
 
 import json
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -26,10 +27,15 @@ from halfcar_sym.report.context import Context
 from halfcar_sym.report.design_sections import design_section
 from halfcar_sym.report.markdown import table
 from halfcar_sym.report.response_sections import optimum_section, response_section
-from halfcar_sym.report.robust_design_section import robust_design_section
+from halfcar_sym.report.robust_design_section import prepare_helper, robust_design_section, section_jobs
+from halfcar_sym.report.shared_work import SharedJobs
 from halfcar_sym.report.stability_sections import characteristic_section, chart_section, routh_section
 from halfcar_sym.report.time_sections import time_section
 
+#: Processes a report may use: with 2 the robust design's jobs start beside the other sections.
+WORKER_CHOICES = (1, 2)
+#: ``halfcar reproduce``'s default.
+DEFAULT_WORKERS = 2 if (os.cpu_count() or 1) >= 2 else 1
 MODEL_CHOICES = {"halfcar": ("halfcar",), "halfcar-paper": ("halfcar-paper",), "both": ("halfcar", "halfcar-paper")}
 
 #: Sections in report order; the optimum must come before the sections that use it.
@@ -62,27 +68,34 @@ def _summary(claims: list[Claim]) -> str:
     return "## Summary\n\n" + table(["model", "claim", "paper", "ours", "verdict"], rows)
 
 
-def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], None]) -> list[Claim]:
-    """Write ``README.md``, ``summary.json`` and the figures into ``folder``; return the summary rows."""
-    claims: list[Claim] = []
-    bodies = []
-    total = len(models) * len(SECTIONS)
-    step = 0
-    for name in models:
-        model = load_model(name)
-        ctx = Context(model, model.defaults, folder)
-        parts = [f"## Model `{name}`\n\n{model.kernels.DESCRIPTION}.\n"]
-        for label, section in SECTIONS:
-            step += 1
-            say(f"[{step}/{total}] {name}: {label}")
-            parts.append(section(ctx))
-        claims.extend(ctx.claims)
-        bodies.append("\n".join(parts))
-    if "halfcar" in models:
-        say("design: notch tuning")
-        bodies.append(design_section(folder))
-        say("design: comfort at idle, limits, robust stability")
-        bodies.append(robust_design_section(folder))
+def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], None], workers: int = 1) -> list[Claim]:
+    """Write ``README.md``, ``summary.json`` and the figures into ``folder``; return the summary rows.
+
+    ``workers=2`` shares the robust design's jobs with a second process (``report.shared_work``), which
+    starts on them while this one computes the other sections; the bytes written are the same.
+    """
+    design = "halfcar" in models
+    jobs = section_jobs() if design else ()
+    with SharedJobs(jobs, workers - 1 if jobs else 0, prepare_helper) as robust:
+        claims: list[Claim] = []
+        bodies = []
+        total = len(models) * len(SECTIONS)
+        step = 0
+        for name in models:
+            model = load_model(name)
+            ctx = Context(model, model.defaults, folder)
+            parts = [f"## Model `{name}`\n\n{model.kernels.DESCRIPTION}.\n"]
+            for label, section in SECTIONS:
+                step += 1
+                say(f"[{step}/{total}] {name}: {label}")
+                parts.append(section(ctx))
+            claims.extend(ctx.claims)
+            bodies.append("\n".join(parts))
+        if design:
+            say("design: notch tuning")
+            bodies.append(design_section(folder))
+            say("design: comfort at idle, limits, robust stability" + (", two processes" if workers > 1 else ""))
+            bodies.append(robust_design_section(folder, robust.results()))
     text = INTRO + "\n" + _summary(claims) + "\n" + "\n".join(bodies)
     write_text(folder / "README.md", text)
     summary = {
@@ -93,19 +106,23 @@ def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], Non
     return claims
 
 
-def reproduce(out: str | Path, model: str = "both", quiet: bool = False) -> list[Claim]:
+def reproduce(out: str | Path, model: str = "both", quiet: bool = False, workers: int = 1) -> list[Claim]:
     """Build the report into ``out`` (replacing it only when complete); return the summary rows.
 
     ``out`` must be new, empty, or a report folder written before (see
-    ``halfcar_sym.core.io.output_folder``); anything else is ``OutputError``.
+    ``halfcar_sym.core.io.output_folder``); anything else is ``OutputError``.  ``workers``: 1 computes
+    every section in this process; 2 shares the robust design with a spawned process (as ``halfcar reproduce``
+    does on two cores or more; a script that asks for it needs the ``if __name__ == "__main__":`` guard).
     """
     if model not in MODEL_CHOICES:
         raise InputError(f"model {model!r}: choose one of {', '.join(MODEL_CHOICES)}")
+    if workers not in WORKER_CHOICES:
+        raise InputError(f"workers {workers!r}: choose one of {', '.join(map(str, WORKER_CHOICES))}")
 
     def say(message: str) -> None:
         if not quiet:
             print(message, file=sys.stderr, flush=True)
 
     with output_folder(out, "reproduce") as staged:
-        claims = build_report(staged.path, MODEL_CHOICES[model], say)
+        claims = build_report(staged.path, MODEL_CHOICES[model], say, workers)
     return claims

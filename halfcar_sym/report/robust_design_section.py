@@ -145,12 +145,42 @@ def _row(label: str, r: OptimumResult, check: SweepCheck, a_v: float, q: dict[st
             f"[{lo:.4f}, {hi:.4f}]"]
 
 
-def robust_design_section(folder: Path) -> str:
-    """The section's Markdown; writes its figure into ``folder``."""
+def paper_nominal_job() -> tuple[OptimumResult, SweepCheck]:
+    """``paper_nominal`` of the section's model (a job of ``section_jobs``)."""
+    return paper_nominal(load_model(MODEL))
+
+
+def robust_design_job(width: float, samples: int, verify: int, rounds: int) -> RobustResult:
+    """``robust_design`` of the section's model (a job of ``section_jobs``)."""
+    return robust_design(load_model(MODEL), width, samples, verify, rounds)
+
+
+def section_jobs() -> tuple[tuple, ...]:
+    """The section's independent computations, the longest first: the robust design at ``WIDTH``, the
+    paper's nominal optimum, the figure's narrower sets (``report.shared_work`` shares them out)."""
+    return ((robust_design_job, (WIDTH, ROBUST_SAMPLES, VERIFY_SAMPLES, 3)), (paper_nominal_job, ()),
+            *((robust_design_job, (w, FIGURE_SAMPLES, FIGURE_VERIFY, FIGURE_ROUNDS)) for w in FIGURE_WIDTHS))
+
+
+def prepare_helper() -> None:
+    """What a helper process compiles before its jobs: the verifying sweeps' kernels (``sweep.chunk.warm_up``),
+    which the report's first process needs none of, so that the searches' kernels, which that process
+    compiles meanwhile, are in numba's cache when the helper's searches start."""
+    from halfcar_sym.sweep.chunk import warm_up
+    from halfcar_sym.sweep.config import DEFAULT_DELAY_MAX, sweep_compiled
+
+    compiled = sweep_compiled("stability", VERIFY_SAMPLES)
+    warm_up(MODEL, "stability", paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY, DEFAULT_DELAY_MAX, compiled)
+
+
+def robust_design_section(folder: Path, results: list | None = None) -> str:
+    """The section's Markdown from the values of ``section_jobs`` (computed here if None); writes its figure
+    into ``folder``."""
     model = load_model(MODEL)
-    peak, peak_check = paper_nominal(model)
-    main = robust_design(model, WIDTH)
-    runs = [(w, robust_design(model, w, FIGURE_SAMPLES, FIGURE_VERIFY, FIGURE_ROUNDS)) for w in FIGURE_WIDTHS]
+    if results is None:
+        results = [fn(*args) for fn, args in section_jobs()]
+    main, (peak, peak_check), *figure = results
+    runs = list(zip(FIGURE_WIDTHS, figure))
     save_figure(_tradeoff_figure(main, runs), folder / FIGURE)
     peak_av, peak_q = _quantities(model, peak.gain, peak.delay)
     rows = [_row("paper's J, peak norm", peak, peak_check, peak_av, peak_q)]

@@ -1,0 +1,121 @@
+"""Independent jobs shared between this process and one spawned helper process.
+
+On two cores the report's robust design (five independent searches and sweeps) runs
+beside the paper's sections: the helper takes jobs from the front of the list as soon
+as it starts, this process takes what is left from the back once its own sections are
+done, so neither waits while the other has work.  The helper is spawned (a fresh
+interpreter: nothing is shared but numba's on-disk cache) and runs the same code with
+the same seeds, so the results do not depend on which process ran a job
+(``tests/test_reproduce.py`` compares the bytes).  Leaving the ``with`` block early (an
+error, Ctrl-C) terminates the helper before the caller's staging folder is removed.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import queue
+from collections.abc import Callable, Sequence
+from types import TracebackType
+from typing import Any
+
+from halfcar_sym.core.errors import ComputationError, InputError
+
+Job = tuple[Callable[..., Any], tuple]
+#: Seconds between checks that the helper is still alive while waiting for its results.
+POLL_SECONDS = 1.0
+
+
+def _claim(lock: Any, front: Any, back: Any, from_front: bool) -> int | None:
+    """The index of the next job nobody has taken (from the front or the back), or None."""
+    with lock:
+        if front.value >= back.value:
+            return None
+        if from_front:
+            front.value += 1
+            return front.value - 1
+        back.value -= 1
+        return back.value
+
+
+def _helper(jobs: Sequence[Job], prepare: Callable[[], None] | None, lock: Any, front: Any, back: Any,
+            results: Any) -> None:
+    """The helper process: ``prepare()``, then jobs from the front until none is left; each result (or the
+    exception it raised) is put on ``results`` as ``(index, ok, value)``."""
+    try:
+        if prepare is not None:
+            prepare()
+    except BaseException as error:  # noqa: BLE001 - handed to the parent, raised there
+        results.put((-1, False, error))
+        return
+    while (i := _claim(lock, front, back, True)) is not None:
+        fn, args = jobs[i]
+        try:
+            results.put((i, True, fn(*args)))
+        except BaseException as error:  # noqa: BLE001 - handed to the parent, raised there
+            results.put((i, False, error))
+            return
+
+
+class SharedJobs:
+    """``with SharedJobs(jobs, helpers) as work: ...; work.results()``: each ``fn(*args)`` of ``jobs`` once.
+
+    ``helpers=1`` starts the helper process on entering (``prepare``, if given, runs there first);
+    ``helpers=0`` runs every job in this process, in order, when ``results()`` is called.  Functions and
+    arguments must be picklable (module-level functions); an exception of a job is raised again by
+    ``results()``.
+    """
+
+    def __init__(self, jobs: Sequence[Job], helpers: int, prepare: Callable[[], None] | None = None) -> None:
+        if helpers not in (0, 1):
+            raise InputError(f"helpers {helpers!r}: 0 or 1")
+        self._jobs, self._helpers, self._prepare = tuple(jobs), helpers, prepare
+        self._process: Any = None
+
+    def __enter__(self) -> SharedJobs:
+        if self._helpers:
+            ctx = multiprocessing.get_context("spawn")
+            self._lock = ctx.Lock()
+            self._front, self._back = ctx.RawValue("i", 0), ctx.RawValue("i", len(self._jobs))
+            self._queue = ctx.Queue()
+            self._process = ctx.Process(target=_helper, daemon=True, name="halfcar-report-helper",
+                                        args=(self._jobs, self._prepare, self._lock, self._front, self._back,
+                                              self._queue))
+            self._process.start()
+        return self
+
+    def helper_taken(self) -> int:
+        """How many jobs the helper has taken so far (0 without one)."""
+        if not self._helpers:
+            return 0
+        with self._lock:
+            return int(self._front.value)
+
+    def results(self) -> list[Any]:
+        """Every job's value, in the order of ``jobs``: this process runs those the helper has not taken."""
+        if not self._helpers:
+            return [fn(*args) for fn, args in self._jobs]
+        values: dict[int, Any] = {}
+        while (i := _claim(self._lock, self._front, self._back, False)) is not None:
+            fn, args = self._jobs[i]
+            values[i] = fn(*args)
+        while len(values) < len(self._jobs):
+            try:
+                i, ok, value = self._queue.get(timeout=POLL_SECONDS)
+            except queue.Empty:
+                if not self._process.is_alive():
+                    raise ComputationError(f"the report's helper process ended (exit code "
+                                       f"{self._process.exitcode}) before handing back its results") from None
+                continue
+            if not ok:
+                raise value
+            values[i] = value
+        return [values[i] for i in range(len(self._jobs))]
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 trace: TracebackType | None) -> None:
+        if self._process is None:
+            return
+        if self._process.is_alive() and kind is not None:
+            self._process.terminate()
+        self._process.join()
+        self._queue.close()
