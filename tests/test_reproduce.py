@@ -85,13 +85,27 @@ def test_summary_numbers_equal_command_json(report, tmp_path):
     assert fig3["ours"].startswith(f"{100 * share:.0f} % ")
 
 
-def test_two_runs_of_one_model_identical(tmp_path):
-    """Two runs give the same bytes (the paper's matrix alone: the quick case; every run is seeded)."""
-    first, again = tmp_path / "first", tmp_path / "again"
-    for out in (first, again):
-        reproduce(out, "halfcar-paper", quiet=True)
-    for path in sorted(first.iterdir()):
-        assert (again / path.name).read_bytes() == path.read_bytes(), path.name
+def _model_part(text: str, name: str) -> str:
+    """The ``## Model `name``` part of a report's README.md, up to the next level-2 heading."""
+    start = text.index(f"## Model `{name}`")
+    end = text.find("\n## ", start + 1)
+    return text[start:] if end < 0 else text[start:end]
+
+
+def test_a_second_run_gives_the_same_bytes(report, tmp_path):
+    """A second run (the paper's matrix alone, the quick case; every run is seeded), in this process and
+    without a helper, gives the full report's bytes for all they share: figures, claims, the model's part."""
+    again = tmp_path / "again"
+    reproduce(again, "halfcar-paper", quiet=True)
+    figures = sorted(p.name for p in again.iterdir() if p.suffix == ".png")
+    assert len(figures) == 5 and all(name.startswith("halfcar-paper-") for name in figures)
+    for name in figures:
+        assert (again / name).read_bytes() == (report / name).read_bytes(), name
+    text, full = (again / "README.md").read_text(), (report / "README.md").read_text()
+    assert _model_part(text, "halfcar-paper") == _model_part(full, "halfcar-paper")
+    claims = json.loads((report / "summary.json").read_text())["claims"]
+    assert json.loads((again / "summary.json").read_text())["claims"] == \
+        [c for c in claims if c["model"] == "halfcar-paper"]
 
 
 @pytest.mark.slow
