@@ -7,8 +7,10 @@ acceleration, ``We`` on its pitch) under the engine orders at idle, with an
 engine-travel and an actuator-force limit, robust over an uncertain set of
 cars (``halfcar optimise --robust``).  Every number is from the calls that
 ``halfcar optimise`` makes (``response.optimise.optimise``,
-``response.robust.optimise_robust`` and ``verify_by_sweep``); the verifying
-sweeps run serially in this process, sized for the report's time budget.
+``response.robust.optimise_robust`` and ``verify_by_sweep``), split into five independent
+jobs (``section_jobs``) that ``halfcar reproduce`` may share with a second process
+(``report.shared_work``); each job's sweeps run serially in the process that runs it, sized
+for the report's time budget.
 """
 
 from __future__ import annotations
