@@ -182,7 +182,8 @@ COMMANDS: dict[str, tuple[dict[str, list[str]], dict[str, st.SearchStrategy[list
     ),
     "reproduce": (
         {"--out": ["reportout"]},
-        {"--model": st.sampled_from([["nope"], [""], ["oscillator"]])},
+        {"--model": st.sampled_from([["nope"], [""], ["oscillator"]]),
+         "--workers": st.sampled_from([["0"], ["3"], ["two"], ["-1"], ["1.5"]])},
     ),
 }
 #: Commands whose invocation takes model options, and those that write an output folder.
