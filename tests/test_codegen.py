@@ -144,9 +144,11 @@ def _same_as_committed(out: Path) -> None:
     assert mismatch == [] and errors == [], f"generated/ is out of sync ({mismatch}): run `make generate`"
 
 
+@pytest.mark.slow
 def test_generation_is_in_sync(tmp_path):
     """A generation with hash seed 1 gives the committed generated/ byte for byte (``make generate`` ran with a
-    random seed, so this is already a second seed; CI's own ``make generate`` is a third)."""
+    random seed, so this is already a second seed).  Under ``-m slow``: CI's ``.ci/run`` runs ``make generate``
+    and ``git diff --exit-code -- generated/`` after the default tests, the same check with a third seed."""
     _generate(tmp_path / "a", "1")
     _same_as_committed(tmp_path / "a")
 

@@ -10,7 +10,7 @@ import pytest
 from halfcar_sym.core.errors import ParameterError
 from halfcar_sym.core.params import load_toml, parse_assignments
 from halfcar_sym.core.ranges import coefficient_problem, square_magnitude
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import run_inline
 
 NAMES = ("ke", "ce", "me")
 
@@ -83,7 +83,7 @@ def test_param_given_twice():
 def test_cli_mixed_toml_is_refused(tmp_path):
     """The issue's file: top-level ke beside [params] ce once gave ke = 150000 silently."""
     path = _toml(tmp_path, "ke = 120000\n[params]\nce = 900\n")
-    res = run_cli("coefficients", "--json", "--params", str(path))
+    res = run_inline("coefficients", "--json", "--params", str(path))
     assert res.returncode == 2 and res.stdout == ""
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "ke" in lines[0] and str(path) in lines[0]
@@ -147,7 +147,7 @@ SCAN = ["scan", "--gain", "-2e5", "2e5", "--delay", "0", "0.1", "--grid", "5", "
 @pytest.mark.parametrize("command", [["routh"], SCAN], ids=["routh", "scan"])
 def test_issue_overflow_commands_exit_2(command, tmp_path):
     """``routh/scan --param ke=1e300`` once gave a 28-line IndexError and '|g| < nan' with exit 0."""
-    res = run_cli(*command, "--param", "ke=1e300", cwd=tmp_path)
+    res = run_inline(*command, "--param", "ke=1e300", cwd=tmp_path)
     assert res.returncode == 2 and res.stdout == ""
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "ke = 1e+300" in lines[0] and "Traceback" not in res.stderr

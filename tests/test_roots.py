@@ -177,15 +177,15 @@ def test_bad_arguments_raise(halfcar):
 def test_roots_command_json(halfcar):
     import json
 
-    from tests.cli_helpers import run_cli
+    from tests.cli_helpers import run_inline
 
-    proc = run_cli("roots", "--gain", "-1.55e5", "--delay", "0.02", "--count", "4", "--json")
+    proc = run_inline("roots", "--gain", "-1.55e5", "--delay", "0.02", "--count", "4", "--json")
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
     r = rightmost_roots(halfcar, halfcar.parameters(), -1.55e5, 0.02, count=4)
     assert data["stable"] is False and data["spectral_abscissa"] == pytest.approx(r.spectral_abscissa, rel=1e-12)
     assert data["rightmost"] == data["roots"][0] and len(data["roots"]) == 4
-    bad = run_cli("roots", "--gain", "1", "--delay", "-0.1")
+    bad = run_inline("roots", "--gain", "1", "--delay", "-0.1")
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
 
 

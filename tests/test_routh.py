@@ -183,12 +183,12 @@ def test_format_polynomial():
 def test_routh_command_json():
     import json
 
-    from tests.cli_helpers import run_cli
+    from tests.cli_helpers import run_inline
 
-    proc = run_cli("routh", "--json")
+    proc = run_inline("routh", "--json")
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
     assert data["intervals"] == [[-150000.0, None]]
     assert data["ends"][0]["lo"]["conditions"] == ["a6"]
-    text = run_cli("routh", "--model", "oscillator", "--param", "wn=2")
+    text = run_inline("routh", "--model", "oscillator", "--param", "wn=2")
     assert text.returncode == 0 and "stable for -4 < g < +inf" in text.stdout
