@@ -6,8 +6,10 @@ as it starts, this process takes what is left from the back once its own section
 done, so neither waits while the other has work.  The helper is spawned (a fresh
 interpreter: nothing is shared but numba's on-disk cache) and runs the same code with
 the same seeds, so the results do not depend on which process ran a job
-(``tests/test_reproduce.py`` compares the bytes).  Leaving the ``with`` block early (an
-error, Ctrl-C) terminates the helper before the caller's staging folder is removed.
+(``tests/test_shared_work.py`` compares a report job's results from both to the last bit).
+Leaving the ``with`` block ends the helper, also early (an error, Ctrl-C: before the
+caller's staging folder is removed); a helper that cannot be started leaves every job
+to this process.
 """
 
 from __future__ import annotations
@@ -80,7 +82,10 @@ class SharedJobs:
             self._process = ctx.Process(target=_helper, daemon=True, name="halfcar-report-helper",
                                         args=(self._jobs, self._prepare, self._lock, self._front, self._back,
                                               self._queue))
-            self._process.start()
+            try:
+                self._process.start()
+            except OSError:  # no process to be had (a limit on processes): every job runs here
+                self._helpers, self._process = 0, None
         return self
 
     def helper_taken(self) -> int:
@@ -115,7 +120,7 @@ class SharedJobs:
                  trace: TracebackType | None) -> None:
         if self._process is None:
             return
-        if self._process.is_alive() and kind is not None:
+        if self._process.is_alive():  # after results() it has handed back all it took: nothing is lost
             self._process.terminate()
         self._process.join()
         self._queue.close()
