@@ -33,9 +33,11 @@ def _until(condition, what: str) -> None:
 
 def test_every_job_once_in_order_and_both_processes_work(tmp_path):
     jobs = [(_once, (str(tmp_path / f"job{i}"), 0.2)) for i in range(12)] + [(math.factorial, (20,))]
+    arrived = []
     with SharedJobs(jobs, 1) as work:
         _until(lambda: work.helper_taken() >= 1, "the helper took no job")
-        values = work.results()
+        values = work.results(lambda k, n: arrived.append((k, n)))
+    assert arrived == [(k, 13) for k in range(1, 14)]
     assert values[-1] == 2432902008176640000
     pids = set(values[:-1])
     assert os.getpid() in pids and len(pids) == 2  # this process took jobs from the back, the helper from the front
@@ -44,9 +46,11 @@ def test_every_job_once_in_order_and_both_processes_work(tmp_path):
 
 def test_without_a_helper_every_job_runs_here(tmp_path):
     jobs = [(_once, (str(tmp_path / f"job{i}"), 0.0)) for i in range(3)]
+    arrived = []
     with SharedJobs(jobs, 0) as work:
         assert work.helper_taken() == 0
-        assert work.results() == [os.getpid()] * 3
+        assert work.results(lambda k, n: arrived.append((k, n))) == [os.getpid()] * 3
+    assert arrived == [(1, 3), (2, 3), (3, 3)]
     with pytest.raises(InputError):
         SharedJobs(jobs, 2)
 

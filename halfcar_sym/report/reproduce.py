@@ -95,7 +95,8 @@ def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], Non
             say("design: notch tuning")
             bodies.append(design_section(folder))
             say("design: comfort at idle, limits, robust stability" + (", two processes" if workers > 1 else ""))
-            bodies.append(robust_design_section(folder, robust.results()))
+            results = robust.results(lambda k, n: say(f"  robust design: {k} of {n} jobs done"))
+            bodies.append(robust_design_section(folder, results))
     text = INTRO + "\n" + _summary(claims) + "\n" + "\n".join(bodies)
     write_text(folder / "README.md", text)
     summary = {

@@ -95,25 +95,44 @@ class SharedJobs:
         with self._lock:
             return int(self._front.value)
 
-    def results(self) -> list[Any]:
-        """Every job's value, in the order of ``jobs``: this process runs those the helper has not taken."""
-        if not self._helpers:
-            return [fn(*args) for fn, args in self._jobs]
+    def results(self, done: Callable[[int, int], None] | None = None) -> list[Any]:
+        """Every job's value, in the order of ``jobs``: this process runs those the helper has not taken.
+
+        ``done(k, n)`` is called as each job's value arrives (``k`` of the ``n`` jobs have).
+        """
         values: dict[int, Any] = {}
-        while (i := _claim(self._lock, self._front, self._back, False)) is not None:
-            fn, args = self._jobs[i]
-            values[i] = fn(*args)
-        while len(values) < len(self._jobs):
+
+        def arrived(i: int, value: Any) -> None:
+            values[i] = value
+            if done is not None:
+                done(len(values), len(self._jobs))
+
+        if not self._helpers:
+            for i, (fn, args) in enumerate(self._jobs):
+                arrived(i, fn(*args))
+            return [values[i] for i in range(len(self._jobs))]
+        def receive(timeout: float) -> bool:
+            """One value from the helper if it comes within ``timeout`` s (0: only if it is there)."""
             try:
-                i, ok, value = self._queue.get(timeout=POLL_SECONDS)
+                i, ok, value = self._queue.get(timeout=timeout) if timeout else self._queue.get_nowait()
             except queue.Empty:
-                if not self._process.is_alive():
-                    raise ComputationError(f"the report's helper process ended (exit code "
-                                       f"{self._process.exitcode}) before handing back its results") from None
-                continue
+                return False
             if not ok:
                 raise value
-            values[i] = value
+            arrived(i, value)
+            return True
+
+        while receive(0.0):  # what the helper has finished so far
+            pass
+        while (i := _claim(self._lock, self._front, self._back, False)) is not None:
+            fn, args = self._jobs[i]
+            arrived(i, fn(*args))
+            while receive(0.0):  # and meanwhile
+                pass
+        while len(values) < len(self._jobs):
+            if not receive(POLL_SECONDS) and not self._process.is_alive():
+                raise ComputationError(f"the report's helper process ended (exit code {self._process.exitcode}) "
+                                       "before handing back its results")
         return [values[i] for i in range(len(self._jobs))]
 
     def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
