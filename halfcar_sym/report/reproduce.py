@@ -34,8 +34,18 @@ from halfcar_sym.report.time_sections import time_section
 
 #: Processes a report may use: with 2 the robust design's jobs start beside the other sections.
 WORKER_CHOICES = (1, 2)
-#: ``halfcar reproduce``'s default.
-DEFAULT_WORKERS = 2 if (os.cpu_count() or 1) >= 2 else 1
+
+
+def usable_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the system keeps one)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+#: ``halfcar reproduce``'s default: 2 if this process may run on two cores or more.
+DEFAULT_WORKERS = 2 if usable_cores() >= 2 else 1
+
 MODEL_CHOICES = {"halfcar": ("halfcar",), "halfcar-paper": ("halfcar-paper",), "both": ("halfcar", "halfcar-paper")}
 
 #: Sections in report order; the optimum must come before the sections that use it.
