@@ -660,14 +660,23 @@ def test_a_model_file_reaches_workers_that_do_not_have_it(client, tmp_path):
     assert manifest["model"].startswith("cached:sweep_oscillator-")
 
 
-def test_early_warm_up_compiles_the_chunk_kernels_on_every_worker(client):
-    """``start_warming`` (what ``sweep`` does while the driver looks for the nominal optimum): one task per
-    worker, each leaving the stability kernel compiled in that worker (any point: compilation is by type)."""
+@pytest.mark.parametrize("one_first", [False, True], ids=["together", "one-first"])
+def test_early_warm_up_compiles_the_chunk_kernels_on_every_worker(client, one_first):
+    """``start_warming`` (what ``sweep`` and ``optimise --robust`` do while the driver searches): one task per
+    worker, each leaving the stability kernel compiled in that worker (any point: compilation is by type);
+    with ``one_first`` (a LocalCluster) the other workers' tasks depend on the first's, nothing else."""
     from halfcar_sym.sweep.cluster import WarmKernels, start_warming
 
-    futures = start_warming(client, WarmKernels("halfcar", "stability", 0.0, 0.0, 0.2))
+    futures = start_warming(client, WarmKernels("halfcar", "stability", 0.0, 0.0, 0.2), one_first=one_first)
     assert len(futures) == len(client.nthreads())
     assert [f.result(timeout=120) for f in futures] == [None] * len(futures)
+    keys = [f.key for f in futures]
+
+    def dependencies(dask_scheduler, keys=keys) -> list[list]:
+        return [sorted(d.key for d in dask_scheduler.tasks[k].dependencies) for k in keys]
+
+    expected = [[]] + [[keys[0]] if one_first else [] for _ in keys[1:]]
+    assert client.run_on_scheduler(dependencies) == expected
 
     def compiled_signatures() -> int:
         from halfcar_sym.sweep.stability import _chunk

@@ -72,18 +72,27 @@ def _report(r: RobustResult, unit: str) -> str:
 
 def run_robust(args: argparse.Namespace, model, p, spec, settings, design_limits, excitation) -> int:
     """The robust and nominal optima, their sweeps, the report (or JSON); exit 3 if the request is not met."""
-    from halfcar_sym.sweep.cluster import SchedulerUnreachable, WorkerSetupError, connect
+    from halfcar_sym.cli.sweep import DEFAULT_DELAY_MAX
+    from halfcar_sym.sweep.cluster import SchedulerUnreachable, WarmKernels, WorkerSetupError, connect, start_warming
+    from halfcar_sym.sweep.config import sweep_compiled
+    from halfcar_sym.sweep.run import module_text
     from halfcar_sym.sweep.sampling import parse_vary
 
     if args.verify_samples < MIN_VERIFY_SAMPLES:
         raise CliError(f"--verify-samples {args.verify_samples}: at least {MIN_VERIFY_SAMPLES}")
     specs = tuple(s for s in parse_vary(args.robust, model, p))
+    ref = model_reference(args, model)
     try:
         with connect(args.workers, args.scheduler) as client:
-            result = optimise_robust(model, p, model_reference(args, model), specs, spec, settings,
+            # the searches take seconds: the workers compile the verifying sweeps' kernels meanwhile
+            plugin = WarmKernels(ref, "stability", 0.0, 0.0, DEFAULT_DELAY_MAX, module_text(ref),
+                                 sweep_compiled("stability", args.verify_samples))
+            warming = start_warming(client, plugin, one_first=args.scheduler is None)
+            result = optimise_robust(model, p, ref, specs, spec, settings,
                                      args.objective_over, args.robust_samples, args.verify_samples,
                                      args.stable_probability, max(args.robust_rounds, 1), client, design_limits,
                                      excitation)
+            del warming  # held until here: dask cancels a task whose future is released
     except (SchedulerUnreachable, WorkerSetupError) as exc:
         raise CliError(str(exc)) from None
     except (LimitsNotMet, NoFeasiblePoint) as exc:

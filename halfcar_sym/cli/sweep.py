@@ -152,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
                 def warm(model: str) -> None:
                     warming.extend(start_warming(client, WarmKernels(
                         model, args.analysis, 0.0, 0.0, DEFAULT_DELAY_MAX, module_text(model),
-                        sweep_compiled(args.analysis, args.samples))))
+                        sweep_compiled(args.analysis, args.samples)), one_first=args.scheduler is None))
 
                 config = build_config(args, before_optimum=warm)
                 if args.out is not None:

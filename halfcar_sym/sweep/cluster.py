@@ -157,15 +157,28 @@ def warm_workers(client: Client, plugin: WarmKernels) -> None:
         ) from None
 
 
-def start_warming(client: Client, plugin: WarmKernels) -> list:
-    """Start ``plugin``'s warm-up on every worker now, as one task each, and return at once (the futures).
+def _warm_after(_first: None, plugin: WarmKernels) -> None:
+    """``plugin.setup()`` once the first worker's warm-up (the argument) is done."""
+    plugin.setup()
+
+
+def start_warming(client: Client, plugin: WarmKernels, one_first: bool = False) -> list:
+    """Start ``plugin``'s warm-up on every worker now, as one task each, and return at once (the futures;
+    keep them while the warm-up should go on).
 
     For the seconds this process spends before the sweep (the nominal optimum): the workers compile or
     load the kernels meanwhile, so the plugin's own warm-up finds them ready.  Compilation depends on the
-    argument types only, so any point will do.  A failure here is left to the plugin to report.
+    argument types only, so any point will do.  ``one_first``: the other workers start when the first is
+    done, for workers that share one numba cache (a LocalCluster): they load what it compiled instead of
+    compiling it again beside it, and leave the cores to this process meanwhile.  A failure here is left
+    to the plugin to report.
     """
     workers = list(client.scheduler_info().get("workers", {}))
-    return [client.submit(plugin.setup, workers=[w], allow_other_workers=False, pure=False) for w in workers]
+    if not one_first or len(workers) < 2:
+        return [client.submit(plugin.setup, workers=[w], allow_other_workers=False, pure=False) for w in workers]
+    first = client.submit(plugin.setup, workers=[workers[0]], allow_other_workers=False, pure=False)
+    return [first, *(client.submit(_warm_after, first, plugin, workers=[w], allow_other_workers=False, pure=False)
+                     for w in workers[1:])]
 
 
 def unwarm_workers(client: Client) -> None:
