@@ -3,7 +3,8 @@
 Each run is a fresh ``halfcar`` process in a fresh empty working directory
 (output folders at their defaults land there).  ``cold`` runs with
 ``NUMBA_CACHE_DIR`` pointing at a new empty folder, so every kernel the command
-calls is compiled; ``warm`` repeats the command with the cache that run left.
+calls is compiled (and ``HALFCAR_CACHE`` at another, so ``generate`` derives its
+model file with SymPy); ``warm`` repeats the command with the caches that run left.
 The difference is the compile overhead; targets (issue 15): under 4 s for
 each command, under 10 s for ``reproduce``, and ``reproduce`` (``make demo``)
 under 20 s in all from an empty cache.  Medians of ``REPEAT`` cold/warm pairs.
@@ -18,18 +19,23 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 REPEAT = int(os.environ.get("BENCH_STARTUP_REPEAT", "3"))
 GAIN, DELAY = "-155000", "0.02"  # the paper's optimum
+MODEL_FILE = str(Path(__file__).resolve().parents[1] / "examples" / "quarter_car_pd.toml")
 #: (label, arguments): each command with only its required arguments.
 COMMANDS = (
     ("models", ["models"]),
     ("coefficients", ["coefficients"]),
     ("routh", ["routh"]),
+    ("generate (a model file)", ["generate", MODEL_FILE]),
     ("roots", ["roots", "--gain", GAIN, "--delay", DELAY]),
     ("scan", ["scan", "--gain", "-2.5e5", "2.5e5", "--delay", "0", "0.12"]),
+    ("delay-margin", ["delay-margin", "--gain", GAIN]),
     ("frf", ["frf", "--gain", GAIN, "--delay", DELAY]),
     ("optimise", ["optimise"]),
+    ("tune", ["tune", "--model", "delayed-resonator", "--output", "engine_displacement", "--frequency", "25"]),
     ("simulate", ["simulate", "--gain", GAIN, "--delay", DELAY]),
     ("sweep (64 samples, 1 worker)", ["sweep", "--vary", "ke=+-10%", "--samples", "64", "--workers", "1"]),
     ("reproduce", ["reproduce"]),
@@ -44,9 +50,10 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def run_once(args: list[str], cache: str) -> tuple[float, float, int]:
-    """Wall and CPU time (s) of one ``halfcar ARGS`` in a fresh working directory, and the cache entries it saved."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_DEBUG_CACHE="1", MPLBACKEND="Agg")
+def run_once(args: list[str], cache: str, models: str) -> tuple[float, float, int]:
+    """Wall and CPU time (s) of one ``halfcar ARGS`` in a fresh working directory, and the cache entries it saved
+    (``cache``: numba's cache folder; ``models``: the model-file cache, ``HALFCAR_CACHE``)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, HALFCAR_CACHE=models, NUMBA_DEBUG_CACHE="1", MPLBACKEND="Agg")
     with tempfile.TemporaryDirectory(prefix="halfcar-startup-") as cwd:
         cpu0, t0 = _children_cpu(), time.perf_counter()
         res = subprocess.run([sys.executable, "-m", "halfcar_sym.cli", *args], cwd=cwd, env=env,
@@ -60,9 +67,10 @@ def run_once(args: list[str], cache: str) -> tuple[float, float, int]:
 
 def cold_warm(args: list[str]) -> dict[str, float]:
     """Wall and CPU s, cold and warm, and the cache entries each saved, of one pair on a new empty cache."""
-    with tempfile.TemporaryDirectory(prefix="halfcar-numba-") as cache:
-        cold, cold_cpu, saved_cold = run_once(args, cache)
-        warm, warm_cpu, saved_warm = run_once(args, cache)
+    with tempfile.TemporaryDirectory(prefix="halfcar-numba-") as cache, \
+            tempfile.TemporaryDirectory(prefix="halfcar-models-") as models:
+        cold, cold_cpu, saved_cold = run_once(args, cache, models)
+        warm, warm_cpu, saved_warm = run_once(args, cache, models)
     return {"cold": cold, "warm": warm, "diff": cold - warm, "cold_cpu": cold_cpu, "warm_cpu": warm_cpu,
             "diff_cpu": cold_cpu - warm_cpu, "saved_cold": saved_cold, "saved_warm": saved_warm}
 
