@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from halfcar_sym.core.errors import InputError
+from halfcar_sym.core.errors import ComputationError, InputError
 from halfcar_sym.report.robust_design_section import paper_nominal_job
 from halfcar_sym.report.shared_work import SharedJobs
 
@@ -84,3 +84,15 @@ def test_the_report_job_gives_the_same_numbers_in_the_helper():
     assert (there_check.stable, there_check.samples, there_check.ci95) == \
         (here_check.stable, here_check.samples, here_check.ci95)
     assert there_check.failing.tobytes() == here_check.failing.tobytes()
+
+
+def _die() -> None:
+    os._exit(7)  # as an out-of-memory kill would: no exception, no result
+
+
+def test_a_helper_that_dies_is_a_computation_error(tmp_path):
+    jobs = [(_die, ()), (_once, (str(tmp_path / "here"), 0.0))]
+    with pytest.raises(ComputationError, match="exit code 7"):
+        with SharedJobs(jobs, 1) as work:
+            _until(lambda: work.helper_taken() >= 1, "the helper took no job")  # job 0: the helper's
+            work.results()

@@ -111,6 +111,7 @@ class SharedJobs:
             for i, (fn, args) in enumerate(self._jobs):
                 arrived(i, fn(*args))
             return [values[i] for i in range(len(self._jobs))]
+
         def receive(timeout: float) -> bool:
             """One value from the helper if it comes within ``timeout`` s (0: only if it is there)."""
             try:
@@ -130,9 +131,11 @@ class SharedJobs:
             while receive(0.0):  # and meanwhile
                 pass
         while len(values) < len(self._jobs):
-            if not receive(POLL_SECONDS) and not self._process.is_alive():
-                raise ComputationError(f"the report's helper process ended (exit code {self._process.exitcode}) "
-                                       "before handing back its results")
+            if receive(POLL_SECONDS) or self._process.is_alive():
+                continue
+            if not receive(POLL_SECONDS):  # what it put on the queue just before it ended has come by now
+                raise ComputationError(f"the helper process ended (exit code {self._process.exitcode}) before "
+                                       "handing back its results")
         return [values[i] for i in range(len(self._jobs))]
 
     def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
