@@ -131,3 +131,15 @@ def test_cli_robust_with_the_issues_set_and_10000_cars():
     data = json.loads(res.stdout)
     assert data["samples"] == 10000 and data["ci95"][0] >= 0.99
     assert data["nominal"]["stable_probability"] < 0.6
+
+
+def test_a_nominal_optimum_found_before_is_the_one_optimise_robust_finds(robust):
+    """``nominal_optimum`` (what a caller with several sets passes back as ``nominal``) equals the nominal row
+    that ``optimise_robust`` searched itself, to the last bit."""
+    from halfcar_sym.response.robust import nominal_optimum
+
+    model, p, _, r = robust
+    settings = SearchSettings(gain_bounds=(-200000.0, 100000.0), delay_bounds=(0.0, 0.08), margin=MARGIN, seed=4)
+    n = nominal_optimum(model, p, ObjectiveSpec(norm="peak", points=201, **EQ7), settings)
+    assert (n.gain, n.delay, n.objective, n.spectral_abscissa) == \
+        (r.nominal.gain, r.nominal.delay, r.nominal.objective, r.nominal.spectral_abscissa)

@@ -15,6 +15,7 @@ for the report's time budget.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 from matplotlib.figure import Figure
@@ -29,7 +30,7 @@ from halfcar_sym.response.excitation import Excitation
 from halfcar_sym.response.frf import DEFAULT_BAND_HZ, DEFAULT_POINTS
 from halfcar_sym.response.objective import LINES, Objective, ObjectiveSpec
 from halfcar_sym.response.optimise import OptimumResult, SearchSettings, optimise
-from halfcar_sym.response.robust import RobustResult, SweepCheck, optimise_robust, verify_by_sweep
+from halfcar_sym.response.robust import RobustResult, SweepCheck, nominal_optimum, optimise_robust, verify_by_sweep
 
 MODEL = "halfcar"
 RPM = "750"
@@ -99,13 +100,22 @@ def paper_nominal(model: Model) -> tuple[OptimumResult, SweepCheck]:
     return result, check
 
 
+@functools.cache
+def comfort_nominal(name: str) -> OptimumResult:
+    """The comfort design's nominal optimum of model ``name`` (``nominal_optimum``), searched once a process:
+    it is the same for every set."""
+    spec, settings, limits, excitation = comfort_problem()
+    model = load_model(name)
+    return nominal_optimum(model, model.parameters(), spec, settings, limits, excitation)
+
+
 def robust_design(model: Model, width: float, samples: int = ROBUST_SAMPLES, verify: int = VERIFY_SAMPLES,
                   rounds: int = 3) -> RobustResult:
     """The comfort design's nominal and robust optima over the set of ``width`` %, serially swept."""
     spec, settings, limits, excitation = comfort_problem()
     p = model.parameters()
     return optimise_robust(model, p, model.name, robust_specs(model, width), spec, settings, "nominal", samples,
-                           verify, 0.99, rounds, None, limits, excitation)
+                           verify, 0.99, rounds, None, limits, excitation, nominal=comfort_nominal(model.name))
 
 
 def _tradeoff_figure(main: RobustResult, runs: list[tuple[float, RobustResult]]) -> Figure:

@@ -200,12 +200,30 @@ def _search(model: Model, p: np.ndarray, spec: ObjectiveSpec, settings: SearchSe
     return optimise(model, p, spec, settings, None, *limits_and_excitation, cars=rows, objective=J, compiled=True)
 
 
+def nominal_optimum(model: Model, p: np.ndarray, spec: ObjectiveSpec | None = None,
+                    settings: SearchSettings | None = None, design_limits: Sequence = (),
+                    excitation=None) -> OptimumResult:
+    """The nominal car's optimum as ``optimise_robust`` finds it (pass it back as its ``nominal``)."""
+    return _nominal(model, p, (spec or ObjectiveSpec()).for_model(model), settings or SearchSettings(),
+                    (tuple(design_limits), excitation))
+
+
+def _nominal(model: Model, p: np.ndarray, spec: ObjectiveSpec, settings: SearchSettings,
+             limits_and_excitation: tuple) -> OptimumResult:
+    return optimise(model, p, spec, settings, None, *limits_and_excitation, compiled=True)  # the rounds compile anyway
+
+
 def optimise_robust(model: Model, p: np.ndarray, model_ref: str, specs: Sequence, spec: ObjectiveSpec | None = None,
                     settings: SearchSettings | None = None, objective_over: str = "nominal",
                     samples: int = DEFAULT_SAMPLES, verify_samples: int = DEFAULT_VERIFY_SAMPLES,
                     probability: float = DEFAULT_PROBABILITY, rounds: int = DEFAULT_ROUNDS,
-                    client: object | None = None, design_limits: Sequence = (), excitation=None) -> RobustResult:
-    """The robust optimum over the set ``specs`` and the nominal one, both verified by a sweep (module docstring)."""
+                    client: object | None = None, design_limits: Sequence = (), excitation=None,
+                    nominal: OptimumResult | None = None) -> RobustResult:
+    """The robust optimum over the set ``specs`` and the nominal one, both verified by a sweep (module docstring).
+
+    ``nominal``: the ``nominal_optimum`` of the same car, objective, settings, limits and excitation, found
+    before (a caller with several sets of one car searches it once); None: searched here.
+    """
     if not model.single_loop:
         raise ModelError(f"robust: the exact chart covers single-loop models only; model {model.name} has the "
                          f"controls {', '.join(model.control_names)}")
@@ -216,7 +234,8 @@ def optimise_robust(model: Model, p: np.ndarray, model_ref: str, specs: Sequence
     settings = settings or SearchSettings()
     spec = (spec or ObjectiveSpec()).for_model(model)
     extra = (tuple(design_limits), excitation)
-    nominal = optimise(model, p, spec, settings, None, *extra, compiled=True)  # the rounds compile anyway
+    if nominal is None:
+        nominal = _nominal(model, p, spec, settings, extra)
     seed, margin = int(settings.seed), settings.margin
     nominal_check = verify_by_sweep(model_ref, p, specs, nominal.gain, nominal.delay, margin, verify_samples,
                                     seed + 1, client)
@@ -231,4 +250,4 @@ def optimise_robust(model: Model, p: np.ndarray, model_ref: str, specs: Sequence
     return RobustResult(robust, nominal, check, nominal_check, cars, objective_over, float(probability), done)
 
 
-__all__ = ["OVER", "RobustResult", "RobustSet", "SetObjective", "optimise_robust", "robust_set"]
+__all__ = ["OVER", "RobustResult", "RobustSet", "SetObjective", "nominal_optimum", "optimise_robust", "robust_set"]
