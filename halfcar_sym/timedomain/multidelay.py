@@ -335,6 +335,7 @@ def rk4_delays(system, cols, harm, plan, start, outputs, G, samples, bound, sq):
     v, w, vs = np.zeros(ou + (5 if neutral else 3)), np.zeros(oz + 4 * nz), np.zeros(n + size + 1)
     MT, S, y = np.zeros((v.shape[0], w.shape[0])), np.zeros((8, n)), start.y0.copy()
     k_out, idx, slot, a = H - H, H, H % ring, 0.0
+    # np.False_, np.True_ and np.int64(2) below: numba compiles a kernel anew for each literal argument
     u1, du1 = _cosines(force, omega, phase, 0.0, np.False_), _cosines(force, omega, phase, 0.0, np.True_)
     for j in range(nz):
         sq[j] = 0.0
