@@ -1,4 +1,4 @@
-"""The compiled, count-verified spectral abscissa and the sweep's one-pass stability analysis.
+"""The compiled, count-verified spectral abscissa and the sweep's one-pass ``stability`` and ``abscissa`` analyses.
 
 References: the collocation path (``roots.rightmost_roots``, itself checked
 by the crossing count), the 1-D margin search of ``chart.unstable_count``,
@@ -19,6 +19,7 @@ from halfcar_sym.stability.polynomials import linear_combination
 from halfcar_sym.stability.roots import rightmost_roots
 from halfcar_sym.sweep import run as sweep
 from halfcar_sym.sweep import stability as sweep_stability
+from halfcar_sym.sweep.chunk import abscissa_row
 from halfcar_sym.sweep.sampling import draw_samples, parameter_rows, parse_vary
 
 
@@ -139,3 +140,34 @@ def test_sweep_chunk_goes_sample_by_sample_if_the_compiled_pass_fails(halfcar, m
     table = sweep.run_chunk("halfcar", rows, -1.4e5, 0.01)
     reference = [sweep.stability_row(halfcar, np.ascontiguousarray(r), -1.4e5, 0.01, 0.2) for r in rows]
     _assert_rows_equal(table, reference)
+
+
+@pytest.mark.parametrize(("g", "tau"), [(-1.4e5, 0.01), (1.2e5, 0.05), (-2.4e5, 0.1), (3e4, 3.5)])
+def test_abscissa_chunk_is_the_stability_chunk_and_the_per_sample_rows(halfcar, g, tau):
+    """The ``abscissa`` pass: the ``stability`` pass's columns bit for bit (interpreted: to rounding), and
+    ``abscissa_row`` (collocation) per sample."""
+    rows = _rows(halfcar, 30 if tau < 1 else 4)
+    full = sweep.run_chunk("halfcar", rows, g, tau, "stability", max(sweep.DEFAULT_DELAY_MAX, 2 * tau))
+    table = sweep.run_chunk("halfcar", rows, g, tau, "abscissa")
+    assert set(table) == set(sweep_stability.ABSCISSA_DTYPES)
+    for name in table:
+        np.testing.assert_array_equal(table[name], full[name], err_msg=name)
+    interpreted = sweep.run_chunk("halfcar", rows, g, tau, "abscissa", compiled=False)
+    for name in ("stable", "unstable_roots"):
+        np.testing.assert_array_equal(interpreted[name], table[name], err_msg=name)
+    for name in ("spectral_abscissa", "rightmost_frequency"):
+        np.testing.assert_allclose(interpreted[name], table[name], rtol=1e-12, atol=1e-12, err_msg=name)
+    reference = [abscissa_row(halfcar, np.ascontiguousarray(r), g, tau, 0.0) for r in rows]
+    _assert_rows_equal(table, reference)
+
+
+def test_abscissa_chunk_goes_sample_by_sample_if_the_compiled_pass_fails(halfcar, monkeypatch):
+    rows = _rows(halfcar, 5)
+
+    def broken(*args):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(sweep_stability, "_abscissa_chunk", broken)
+    table = sweep.run_chunk("halfcar", rows, -1.4e5, 0.01, "abscissa")
+    _assert_rows_equal(table, [abscissa_row(halfcar, np.ascontiguousarray(r), -1.4e5, 0.01, 0.0) for r in rows])
+    assert sweep.run_chunk("halfcar", rows[:0], -1.4e5, 0.01, "abscissa")["stable"].shape == (0,)

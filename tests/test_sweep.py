@@ -541,6 +541,34 @@ def test_cli_on_an_existing_cluster(client, serial_run, tmp_path):
         dask_scheduler.worker_plugins))
 
 
+def test_cli_abscissa_analysis_on_a_cluster_is_the_stability_sweep_without_bounds(client, serial_run, tmp_path):
+    """``--analysis abscissa``: the stability sweep's first four columns, the same bytes of numbers, its verdicts
+    and spread; no gain bound, no intervals, one histogram."""
+    argv = [a for v in VARY for a in ("--vary", v)]
+    res = run_cli("sweep", *argv, "--samples", "48", "--chunk", "6", "--gain", str(GAIN), "--delay", str(DELAY),
+                  "--analysis", "abscissa", "--scheduler", client.scheduler.address, "--out", str(tmp_path),
+                  "--json")
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout)
+    ref = serial_run.summary
+    for key in ("stable_samples", "stable_probability", "ci95", "spectral_abscissa", "sensitivity",
+                "verdict_disagreements"):
+        assert summary[key] == ref[key], key
+    assert summary["analysis"] == "abscissa" and "gain_bound" not in summary
+    got, full = read_results(tmp_path), read_results(serial_run.out)
+    assert set(got) == {"sample", *(v.split("=")[0] for v in VARY), "spectral_abscissa", "rightmost_frequency",
+                        "stable", "unstable_roots"}
+    for name in got:
+        np.testing.assert_array_equal(got[name], full[name], err_msg=name)
+    assert sorted(os.path.basename(f) for f in summary["files"])[-2:] == ["hist_spectral_abscissa.png",
+                                                                          "summary.json"]
+    text = run_cli("sweep", *argv, "--samples", "48", "--chunk", "6", "--gain", str(GAIN), "--delay", str(DELAY),
+                   "--analysis", "abscissa", "--scheduler", client.scheduler.address, "--out", str(tmp_path))
+    assert text.returncode == 0, text.stderr
+    assert f"stable: {ref['stable_samples']} / 48" in text.stdout and "gain_bound" not in text.stdout
+    assert "8 already on disk" in text.stdout  # resumed: every chunk was there
+
+
 def test_cli_json_with_the_nominal_optimum(tmp_path):
     from halfcar_sym.response.objective import ObjectiveSpec
     from halfcar_sym.response.optimise import optimise
@@ -583,8 +611,8 @@ def test_cli_defaults_are_the_api_defaults():
     from halfcar_sym.sweep import config
     from halfcar_sym.sweep import run as api
 
-    assert (cmd.ANALYSES, cmd.CHUNK_RANGE, cmd.DEFAULT_DELAY_MAX) == (
-        api.ANALYSES, config.CHUNK_RANGE, api.DEFAULT_DELAY_MAX)
+    assert (cmd.ANALYSES, cmd.POINT_ANALYSES, cmd.CHUNK_RANGE, cmd.DEFAULT_DELAY_MAX) == (
+        api.ANALYSES, config.POINT_ANALYSES, config.CHUNK_RANGE, api.DEFAULT_DELAY_MAX)
 
 
 ONE_LOOP_TOML = """

@@ -19,6 +19,7 @@ from halfcar_sym.response.robust import (
     DEFAULT_SAMPLES,
     DEFAULT_VERIFY_SAMPLES,
     OVER,
+    VERIFY_ANALYSIS,
     RobustResult,
     optimise_robust,
 )
@@ -85,8 +86,8 @@ def run_robust(args: argparse.Namespace, model, p, spec, settings, design_limits
     try:
         with connect(args.workers, args.scheduler) as client:
             # the searches take seconds: the workers compile the verifying sweeps' kernels meanwhile
-            plugin = WarmKernels(ref, "stability", 0.0, 0.0, DEFAULT_DELAY_MAX, module_text(ref),
-                                 sweep_compiled("stability", args.verify_samples))
+            plugin = WarmKernels(ref, VERIFY_ANALYSIS, 0.0, 0.0, DEFAULT_DELAY_MAX, module_text(ref),
+                                 sweep_compiled(VERIFY_ANALYSIS, args.verify_samples))
             warming = start_warming(client, plugin, one_first=args.scheduler is None)
             result = optimise_robust(model, p, ref, specs, spec, settings,
                                      args.objective_over, args.robust_samples, args.verify_samples,

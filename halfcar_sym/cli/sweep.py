@@ -28,7 +28,8 @@ from halfcar_sym.cli.common import (
 
 DEFAULT_CONNECT_TIMEOUT = 3.0  # s
 # The API's values (halfcar_sym.sweep.run), repeated so that ``halfcar --help`` need not import scipy.stats.
-ANALYSES = ("stability", "optimise")
+ANALYSES = ("stability", "abscissa", "optimise")
+POINT_ANALYSES = ("stability", "abscissa")
 CHUNK_RANGE = (1000, 10_000)
 DEFAULT_DELAY_MAX = 0.2  # s
 
@@ -47,7 +48,7 @@ def _imports(fmt: str, distributed: bool) -> None:
 
 def needs_optimum(args: argparse.Namespace) -> bool:
     """Whether the sweep's point is the nominal optimum, still to be found (no ``--gain``/``--control``)."""
-    return args.analysis == "stability" and not controls.given(args)
+    return args.analysis in POINT_ANALYSES and not controls.given(args)
 
 
 def build_config(args: argparse.Namespace, before_optimum: Callable[[str], None] | None = None):
@@ -106,11 +107,11 @@ def _print_summary(summary: dict, unit: str) -> None:
     lo, hi = summary["ci95"]
     where = (
         f"at g = {summary['gain']:.6g} {unit}, tau = {summary['delay']:.6g} s"
-        if summary["analysis"] == "stability"
+        if summary["analysis"] in POINT_ANALYSES
         else "with (g, tau) re-optimised per sample"
     )
     print(f"sweep of {summary['model']}: {n} samples ({summary['design']}, seed {summary['seed']}) {where}")
-    what = "stable" if summary["analysis"] == "stability" else "feasible optimum"
+    what = "stable" if summary["analysis"] in POINT_ANALYSES else "feasible optimum"
     print(f"{what}: {k} / {n} = {summary['stable_probability']:.4g}, 95% CI [{lo:.4g}, {hi:.4g}] "
           f"({summary['ci_method']})")
     if summary.get("verdict_disagreements"):
@@ -122,7 +123,7 @@ def _print_summary(summary: dict, unit: str) -> None:
         return "-" if v is None else f"{v:.6g}"
 
     print(table([[name, *(fmt(summary[name][q]) for q in ("min", "median", "max"))]
-                 for name in ("gain_bound", "spectral_abscissa")], ["", "min", "median", "max"]))
+                 for name in ("gain_bound", "spectral_abscissa") if name in summary], ["", "min", "median", "max"]))
     print(f"sensitivity ({summary['sensitivity_method']}):")
     print(table([[name, fmt(v)] for name, v in summary["sensitivity"].items()], ["parameter", "rho"]))
     if summary["files"]:
@@ -193,7 +194,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     group.add_argument("--design", choices=("sobol", "lhs"), default="sobol",
                        help="scrambled Sobol or Latin hypercube (default sobol)")
     group = parser.add_argument_group("analysis")
-    group.add_argument("--analysis", choices=ANALYSES, default="stability", help="default %(default)s")
+    group.add_argument("--analysis", choices=ANALYSES, default="stability",
+                       help="stability: abscissa, count, gain bound and stable delay intervals at (g, tau); "
+                       "abscissa: the abscissa and the count only (fewer kernels, faster); optimise: (g, tau) "
+                       "re-optimised per sample (default %(default)s)")
     add_point_options(group, default="default: the nominal optimum")
     group.add_argument("--delay-max", type=positive_number, metavar="T",
                        help=f"window top for the stable delay intervals, s (default max({DEFAULT_DELAY_MAX}, 2 tau))")

@@ -30,7 +30,14 @@ from halfcar_sym.response.excitation import Excitation
 from halfcar_sym.response.frf import DEFAULT_BAND_HZ, DEFAULT_POINTS
 from halfcar_sym.response.objective import LINES, Objective, ObjectiveSpec
 from halfcar_sym.response.optimise import OptimumResult, SearchSettings, optimise
-from halfcar_sym.response.robust import RobustResult, SweepCheck, nominal_optimum, optimise_robust, verify_by_sweep
+from halfcar_sym.response.robust import (
+    VERIFY_ANALYSIS,
+    RobustResult,
+    SweepCheck,
+    nominal_optimum,
+    optimise_robust,
+    verify_by_sweep,
+)
 
 MODEL = "halfcar"
 RPM = "750"
@@ -181,8 +188,8 @@ def prepare_helper() -> None:
     from halfcar_sym.sweep.chunk import warm_up
     from halfcar_sym.sweep.config import DEFAULT_DELAY_MAX, sweep_compiled
 
-    compiled = sweep_compiled("stability", VERIFY_SAMPLES)
-    warm_up(MODEL, "stability", paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY, DEFAULT_DELAY_MAX, compiled)
+    compiled = sweep_compiled(VERIFY_ANALYSIS, VERIFY_SAMPLES)
+    warm_up(MODEL, VERIFY_ANALYSIS, paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY, DEFAULT_DELAY_MAX, compiled)
 
 
 def robust_design_section(folder: Path, results: list | None = None) -> str:

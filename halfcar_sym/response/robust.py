@@ -16,7 +16,7 @@ through the exact chart of a single-loop model: the search
 intersection of every car's stable delay intervals, and verifies the answer
 with both verdicts at every car.  Then the answer is verified by a sweep of
 ``verify_samples`` (default 10 000) other cars of the set (seed ``seed + 1``,
-on dask as ``halfcar sweep`` runs): the stable probability (spectral abscissa
+on dask as ``halfcar sweep --analysis abscissa`` runs): the stable probability (spectral abscissa
 ``<= -margin``) with its Clopper-Pearson 95 % interval.  When the interval's
 lower end is below the requested probability, the sweep's failing cars (the
 ``ADD_PER_ROUND`` with the largest abscissa) join the enforced set and the
@@ -51,6 +51,8 @@ DEFAULT_VERIFY_SAMPLES = 10_000
 DEFAULT_PROBABILITY = 0.99
 DEFAULT_ROUNDS = 3
 ADD_PER_ROUND = 16
+#: The sweep analysis that verifies a design: the count-verified spectral abscissa, nothing more.
+VERIFY_ANALYSIS = "abscissa"
 
 
 @dataclass(frozen=True)
@@ -138,7 +140,7 @@ def verify_by_sweep(model_ref: str, p: np.ndarray, specs: Sequence, g: float, ta
     from halfcar_sym.sweep.summary import clopper_pearson
 
     config = SweepConfig(model=model_ref, nominal=tuple(float(v) for v in p), vary=tuple(specs), samples=int(samples),
-                         gain=float(g), delay=float(tau), seed=int(seed), fmt="csv")
+                         gain=float(g), delay=float(tau), seed=int(seed), analysis=VERIFY_ANALYSIS, fmt="csv")
     with tempfile.TemporaryDirectory(prefix="halfcar-robust-") as folder:
         run_sweep(config, folder, client, shared_folder=True, histograms=False)  # it reads the chunks only
         table = read_results(folder, ["spectral_abscissa", *config.varied])

@@ -24,6 +24,11 @@ Analyses (per sample, parameters ``p``):
   compiled pass (``sweep.stability``); a sample that pass cannot verify goes
   through ``stability_row`` (collocation, ``roots.rightmost_roots``), with the
   same results to rounding.
+* ``abscissa`` at the sweep's ``(g, tau)``: the first four of ``stability``
+  (``spectral_abscissa``, ``rightmost_frequency``, ``unstable_roots``,
+  ``stable``), the same numbers, without the gain bound and the delay
+  intervals: what ``optimise --robust`` verifies a design with.  One compiled
+  pass too; a sample it cannot verify goes through ``abscissa_row``.
 * ``optimise``: ``(g, tau)`` re-optimised for the sample
   (``optimise.optimise`` with the sweep's ``objective``, by default the
   library's, and the default search settings): ``gain``, ``delay``,
@@ -54,7 +59,7 @@ from halfcar_sym.stability import chart, crossing, roots
 from halfcar_sym.sweep.config import DEFAULT_DELAY_MAX, RESULT_COLUMNS, SweepConfig
 from halfcar_sym.sweep.files import Table, encode_chunk, flat_intervals, split_intervals, write_into
 from halfcar_sym.sweep.sampling import draw_range, parameter_rows
-from halfcar_sym.sweep.stability import holding_interval, stability_rows
+from halfcar_sym.sweep.stability import abscissa_rows, holding_interval, stability_rows
 
 #: Exceptions that mark one sample as failed instead of stopping the sweep: the numbers cannot be had.
 #: (Not ``np.linalg.LinAlgError``: numpy raises it for a non-square or non-finite matrix too, i.e. for a
@@ -90,6 +95,13 @@ def stability_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: 
     }
 
 
+def abscissa_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: float) -> dict:
+    """The ``abscissa`` results of one sample (``delay_max`` unused)."""
+    res = roots.rightmost_roots(model, p, g, tau, count=2)
+    return {"spectral_abscissa": res.spectral_abscissa, "rightmost_frequency": abs(res.rightmost.imag),
+            "stable": res.stable, "unstable_roots": res.counted}
+
+
 def optimise_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: float,
                  objective: ObjectiveSpec | None = None) -> dict:
     """The ``optimise`` results of one sample: ``(g, tau)`` re-optimised (``g``, ``tau`` unused)."""
@@ -112,7 +124,10 @@ def optimise_row(model: Model, p: np.ndarray, g: float, tau: float, delay_max: f
     }
 
 
-ROW_FUNCTIONS: dict[str, Callable[..., dict]] = {"stability": stability_row, "optimise": optimise_row}
+ROW_FUNCTIONS: dict[str, Callable[..., dict]] = {"stability": stability_row, "abscissa": abscissa_row,
+                                                 "optimise": optimise_row}
+#: The analyses computed a chunk at a time: ``(model, rows, g, tau, delay_max, fallback, compiled) -> Table``.
+FAST_PASSES: dict[str, Callable[..., Table]] = {"stability": stability_rows, "abscissa": abscissa_rows}
 _DTYPES = {"float": np.float64, "bool": np.bool_, "int": np.int64}
 
 
@@ -137,16 +152,16 @@ def run_chunk(
 
     A pure function of its arguments; the columns are ``RESULT_COLUMNS[analysis]``.
     ``objective`` is the ``optimise`` analysis' J (``None``: the library's default); ``compiled``: the
-    ``stability`` pass compiled or interpreted (``SweepConfig.compiled``).
+    ``stability`` or ``abscissa`` pass compiled or interpreted (``SweepConfig.compiled``).
     """
     model = load_model(model_name)
     row_fn = ROW_FUNCTIONS[analysis]
     if analysis == "optimise":
         row_fn = functools.partial(row_fn, objective=objective)
     rows = np.asarray(rows, dtype=np.float64)
-    if analysis == "stability":  # one compiled pass; rows it cannot verify go through stability_row
-        return stability_rows(model, rows, g, tau, delay_max,
-                              lambda p: _sample(row_fn, model, p, g, tau, delay_max, analysis), compiled)
+    if analysis in FAST_PASSES:  # one compiled pass; rows it cannot verify go through the row function
+        return FAST_PASSES[analysis](model, rows, g, tau, delay_max,
+                                     lambda p: _sample(row_fn, model, p, g, tau, delay_max, analysis), compiled)
     out = [_sample(row_fn, model, np.ascontiguousarray(r), g, tau, delay_max, analysis) for r in rows]
     table: Table = {}
     for name, kind in RESULT_COLUMNS[analysis]:

@@ -19,7 +19,9 @@ from halfcar_sym.sweep.files import Schema
 from halfcar_sym.sweep.sampling import VarySpec
 from halfcar_sym.sweep.stability import INTERPRETED_SAMPLE_SECONDS
 
-ANALYSES = ("stability", "optimise")
+ANALYSES = ("stability", "abscissa", "optimise")
+#: The analyses of one point ``(g, tau)`` (``optimise`` re-optimises it per sample).
+POINT_ANALYSES = ("stability", "abscissa")
 DEFAULT_DELAY_MAX = 0.2  # s
 #: Default chunk size: about ``samples / CHUNK_TASKS``, rounded up to a multiple of CHUNK_STEP, within CHUNK_RANGE.
 CHUNK_TASKS = 10
@@ -39,6 +41,12 @@ RESULT_COLUMNS: dict[str, Schema] = {
         ("delay_interval_hi", "float"),
         ("stable_delay_intervals", "intervals"),
     ),
+    "abscissa": (
+        ("spectral_abscissa", "float"),
+        ("rightmost_frequency", "float"),
+        ("stable", "bool"),
+        ("unstable_roots", "int"),
+    ),
     "optimise": (
         ("gain", "float"),
         ("delay", "float"),
@@ -51,10 +59,11 @@ RESULT_COLUMNS: dict[str, Schema] = {
     ),
 }
 #: The output whose rank correlations with the parameters make the sensitivity ranking.
-SENSITIVITY_OUTPUT = {"stability": "spectral_abscissa", "optimise": "objective"}
+SENSITIVITY_OUTPUT = {"stability": "spectral_abscissa", "abscissa": "spectral_abscissa", "optimise": "objective"}
 #: Histograms written at the end: column -> axis label.
 HISTOGRAMS = {
     "stability": {"spectral_abscissa": "spectral abscissa (1/s)", "gain_bound": "delay-independent gain bound (N/m)"},
+    "abscissa": {"spectral_abscissa": "spectral abscissa (1/s)"},
     "optimise": {
         "gain": "re-optimised gain g (N/m)",
         "delay": "re-optimised delay tau (s)",
@@ -65,10 +74,10 @@ HISTOGRAMS = {
 
 
 def sweep_compiled(analysis: str, samples: int) -> bool:
-    """Whether a sweep's passes run compiled: a ``stability`` sweep whose samples take at most
-    ``core.interpret.INTERPRET_SECONDS`` interpreted runs interpreted (nothing for the workers to compile);
-    the ``optimise`` analysis compiles (a search per sample)."""
-    return analysis != "stability" or compile_for(samples * INTERPRETED_SAMPLE_SECONDS)
+    """Whether a sweep's passes run compiled: a ``stability`` or ``abscissa`` sweep whose samples take at
+    most ``core.interpret.INTERPRET_SECONDS`` interpreted runs interpreted (nothing for the workers to
+    compile); the ``optimise`` analysis compiles (a search per sample)."""
+    return analysis not in POINT_ANALYSES or compile_for(samples * INTERPRETED_SAMPLE_SECONDS[analysis])
 
 
 def default_chunk(samples: int) -> int:
@@ -149,9 +158,10 @@ class SweepConfig:
     @property
     def summary_columns(self) -> tuple[str, ...]:
         """The columns the summary and the histograms need (what the driver keeps of every sample)."""
-        wanted = ["stable", "spectral_abscissa", "gain_bound", *self.varied, SENSITIVITY_OUTPUT[self.analysis],
-                  *HISTOGRAMS[self.analysis]]
-        if self.analysis == "stability":
+        columns = {name for name, _ in RESULT_COLUMNS[self.analysis]}
+        wanted = ["stable", "spectral_abscissa", *(["gain_bound"] if "gain_bound" in columns else []),
+                  *self.varied, SENSITIVITY_OUTPUT[self.analysis], *HISTOGRAMS[self.analysis]]
+        if self.analysis in POINT_ANALYSES:
             wanted.append("unstable_roots")
         return tuple(dict.fromkeys(wanted))
 
@@ -168,8 +178,8 @@ class SweepConfig:
             "seed": self.seed,
             "design": self.design,
             "analysis": self.analysis,
-            "gain": self.gain if self.analysis == "stability" else None,
-            "delay": self.delay if self.analysis == "stability" else None,
+            "gain": self.gain if self.analysis in POINT_ANALYSES else None,
+            "delay": self.delay if self.analysis in POINT_ANALYSES else None,
             "delay_max": self.delay_max if self.analysis == "stability" else None,
             "chunk": self.chunk,
             "format": self.fmt,
@@ -185,6 +195,7 @@ __all__ = [
     "CHUNK_RANGE",
     "DEFAULT_DELAY_MAX",
     "HISTOGRAMS",
+    "POINT_ANALYSES",
     "RESULT_COLUMNS",
     "SENSITIVITY_OUTPUT",
     "SweepConfig",

@@ -66,6 +66,7 @@ from halfcar_sym.sweep.config import (
     ANALYSES,
     DEFAULT_DELAY_MAX,
     HISTOGRAMS,
+    POINT_ANALYSES,
     RESULT_COLUMNS,
     SENSITIVITY_OUTPUT,
     SweepConfig,
@@ -197,15 +198,15 @@ def finish(config: SweepConfig, table: Table, folder: Path, keep: bool, histogra
     summary = {
         "model": config.model,
         "analysis": analysis,
-        "gain": config.gain if analysis == "stability" else None,
-        "delay": config.delay if analysis == "stability" else None,
+        "gain": config.gain if analysis in POINT_ANALYSES else None,
+        "delay": config.delay if analysis in POINT_ANALYSES else None,
         "vary": [s.describe() for s in config.vary],
         "design": config.design,
         "seed": config.seed,
         "chunks": config.n_chunks,
         **sweep_summary.summarise(table, config.varied, SENSITIVITY_OUTPUT[analysis]),
     }
-    if analysis == "stability":
+    if analysis in POINT_ANALYSES:
         finite = np.isfinite(table["spectral_abscissa"])
         by_count = table["unstable_roots"] == 0
         summary["verdict_disagreements"] = int(np.count_nonzero(finite & (by_count != table["stable"])))

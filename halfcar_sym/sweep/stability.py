@@ -1,4 +1,4 @@
-"""The sweep's ``stability`` analysis of a whole chunk in one compiled pass.
+"""The sweep's ``stability`` and ``abscissa`` analyses of a whole chunk in one compiled pass.
 
 Per sample (coefficients ``P``, ``Q`` from the model's ``char_coeffs``) one
 compiled loop computes the exact count at ``(g, tau)`` and the crossing events
@@ -11,6 +11,11 @@ kernels for counts, bounds and intervals; the abscissa the same root to
 rounding); a sample whose abscissa cannot be verified this way is computed by
 ``stability_row`` itself (collocation).  The chunk's results come back as
 columns (a ``files.Table``), never as one Python object per sample.
+
+The ``abscissa`` analysis is the first part alone: the exact count at ``(g, tau)``
+(``crossing.count_at``) and the abscissa it verifies (``abscissa_rows``), without
+the crossing events, the gain bound and the intervals; its kernels are about a
+fifth fewer to compile.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from halfcar_sym.core.interpret import runner
 from halfcar_sym.core.loader import Model
 from halfcar_sym.stability.abscissa import verified_abscissa
 from halfcar_sym.stability.chart import _intervals  # the kernel behind chart.intervals_from_events
-from halfcar_sym.stability.crossing import count_and_events, delay_independent_bound
+from halfcar_sym.stability.crossing import count_and_events, count_at, delay_independent_bound
 from halfcar_sym.sweep.files import Table, flat_intervals, split_intervals
 
 
@@ -53,6 +58,15 @@ def _chunk(Ps, Qs, g, tau, delay_max, ok, abscissa, frequency, count, bound, n0,
         starts[i + 1] = n_ev
         ok[i], abscissa[i], frequency[i] = verified_abscissa(P, Q, g, tau, count[i])
     return ev_t, ev_c
+
+
+@njit(cache=True)
+def _abscissa_chunk(Ps, Qs, g, tau, ok, abscissa, frequency, count):
+    """Fill the per-sample count at ``(g, tau)`` and the abscissa it verifies (``ok`` False: not verified)."""
+    for i in range(Ps.shape[0]):
+        P, Q = Ps[i], Qs[i]
+        count[i] = count_at(P, Q, g, tau)
+        ok[i], abscissa[i], frequency[i] = verified_abscissa(P, Q, g, tau, count[i])
 
 
 @njit(cache=True)
@@ -106,9 +120,15 @@ def _from_rows(out: list[dict]) -> Table:
     return table
 
 
-#: One sample's pass run interpreted (s; 4.1 ms measured on the half-car): a sweep of a few hundred samples is
-#: done before its kernels (about 10 s) would have compiled.
-INTERPRETED_SAMPLE_SECONDS = 5.0e-3
+#: One sample's pass run interpreted, per analysis (s; 4.1 ms and 2.8 ms measured on the half-car): a sweep of
+#: a few hundred samples is done before its kernels (about 10 s) would have compiled.
+INTERPRETED_SAMPLE_SECONDS = {"stability": 5.0e-3, "abscissa": 3.5e-3}
+
+
+def _pairs(model: Model, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The characteristic coefficients ``P``, ``Q`` of every parameter row, one row each."""
+    coeffs = [model.kernels.char_coeffs(np.ascontiguousarray(r)) for r in rows]
+    return np.array([c[0] for c in coeffs]), np.array([c[1] for c in coeffs])
 
 
 def stability_rows(
@@ -122,9 +142,7 @@ def stability_rows(
     n = rows.shape[0]
     if n == 0:
         return _from_rows([])
-    coeffs = [model.kernels.char_coeffs(np.ascontiguousarray(r)) for r in rows]
-    Ps = np.array([c[0] for c in coeffs])
-    Qs = np.array([c[1] for c in coeffs])
+    Ps, Qs = _pairs(model, rows)
     ok = np.zeros(n, dtype=np.bool_)
     abscissa, frequency, bound = np.empty(n), np.empty(n), np.empty(n)
     count, n0 = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
@@ -154,4 +172,35 @@ def stability_rows(
         for name in _DTYPES:
             table[name][i] = row[name]
         table["stable_delay_intervals"][i] = np.asarray(row["stable_delay_intervals"], dtype=np.float64).reshape(-1, 2)
+    return table
+
+
+#: The columns of an ``abscissa`` chunk: name -> dtype.
+ABSCISSA_DTYPES = {name: _DTYPES[name] for name in ("spectral_abscissa", "rightmost_frequency", "stable",
+                                                    "unstable_roots")}
+
+
+def abscissa_rows(
+    model: Model, rows: np.ndarray, g: float, tau: float, delay_max: float, fallback: Callable[[np.ndarray], dict],
+    compiled: bool = True,
+) -> Table:
+    """The ``abscissa`` columns of every parameter row (``stability_rows``' first four, the same numbers);
+    ``fallback(p)`` gives a row the fast pass cannot verify.  ``delay_max`` is unused (``stability_rows``'
+    arguments); ``compiled=False``: the pass runs interpreted."""
+    n = rows.shape[0]
+    if n == 0:
+        return {name: np.zeros(0, dtype=dtype) for name, dtype in ABSCISSA_DTYPES.items()}
+    Ps, Qs = _pairs(model, rows)
+    ok = np.zeros(n, dtype=np.bool_)
+    abscissa, frequency, count = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64)
+    try:
+        runner(compiled)(_abscissa_chunk)(Ps, Qs, float(g), float(tau), ok, abscissa, frequency, count)
+    except ArithmeticError:  # a sample the compiled pass cannot take: all go one by one
+        ok[:] = False
+    table: Table = {"spectral_abscissa": abscissa, "rightmost_frequency": frequency, "stable": count == 0,
+                    "unstable_roots": count}
+    for i in np.flatnonzero(~ok):
+        row = fallback(np.ascontiguousarray(rows[i]))
+        for name in ABSCISSA_DTYPES:
+            table[name][i] = row[name]
     return table

@@ -45,7 +45,8 @@ def spread(values: np.ndarray) -> dict[str, float | None]:
 
 
 def summarise(table: Mapping[str, np.ndarray], varied: Sequence[str], sensitivity_output: str) -> dict:
-    """The summary of a sweep's full table (every chunk): probability, CI, gain bound, sensitivity."""
+    """The summary of a sweep's full table (every chunk): probability, CI, spreads of the abscissa and (if the
+    analysis has it) the gain bound, sensitivity."""
     stable = np.asarray(table["stable"], dtype=bool)
     n = int(stable.size)
     k = int(stable.sum())
@@ -54,14 +55,14 @@ def summarise(table: Mapping[str, np.ndarray], varied: Sequence[str], sensitivit
     rho = sensitivity.spearman(x, table[sensitivity_output])
     ranked = sensitivity.ranking(varied, rho)
     failed = int(np.count_nonzero(~np.isfinite(np.asarray(table["spectral_abscissa"], dtype=float))))
+    spreads = {name: spread(table[name]) for name in ("spectral_abscissa", "gain_bound") if name in table}
     return {
         "samples": n,
         "stable_samples": k,
         "stable_probability": k / n,
         "ci95": [lo, hi],
         "ci_method": CI_METHOD,
-        "spectral_abscissa": spread(table["spectral_abscissa"]),
-        "gain_bound": spread(table["gain_bound"]),
+        **spreads,
         "sensitivity": {name: value for name, value in ranked},
         "sensitivity_method": f"{sensitivity.METHOD} with {sensitivity_output}",
         "failed_samples": failed,
