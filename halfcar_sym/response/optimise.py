@@ -46,6 +46,7 @@ unit (``GAIN_UNIT``); the default gain bounds are plain numbers in that unit.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -62,6 +63,7 @@ from halfcar_sym.response.constraints import Constraints, Limit, limit_pieces, s
 from halfcar_sym.response.excitation import Excitation
 from halfcar_sym.response.objective import Objective, ObjectiveSpec
 from halfcar_sym.stability import chart
+from halfcar_sym.stability.car_counts import CarCounts
 from halfcar_sym.stability.feasibility import Feasibility, feasibility
 
 DEFAULT_GAIN_BOUNDS = (-300000.0, 300000.0)  # the model's gain unit
@@ -350,16 +352,19 @@ class FeasibleSet:
             pieces = limit_pieces(self.constraints, g, pieces, inward)
         return pieces
 
+    @functools.cached_property
+    def car_counts(self) -> CarCounts:
+        """The counts of ``cars`` (prepared once for the search's many points)."""
+        return CarCounts(self.model, self.cars, self.settings.margin, compiled=self.compiled)
+
     def unstable(self, g: float, tau: float) -> float:
         """Roots at ``Re s >= -margin`` of the nominal car; if none, the cars not (yet) found stable, in order."""
         margin = self.settings.margin
         n = float(chart.unstable_count(self.model, self.p, g, tau, margin=margin, compiled=self.compiled))
         if n > 0 or self.cars is None:
             return n
-        for i, car in enumerate(self.cars):
-            if chart.unstable_count(self.model, car, g, tau, margin=margin, compiled=self.compiled) > 0:
-                return float(len(self.cars) - i)
-        return 0.0
+        i = self.car_counts.first_unstable(g, tau)
+        return 0.0 if i < 0 else float(len(self.cars) - i)
 
 
 def interval_scan(J: Objective, settings: SearchSettings, feasible: FeasibleSet) -> list[tuple[float, float, float]]:
@@ -463,7 +468,7 @@ class _Search:
     cars: np.ndarray | None = None
     compiled: bool = True
 
-    @property
+    @functools.cached_property
     def feasible(self) -> FeasibleSet:
         return FeasibleSet(self.model, self.p, self.settings, self.constraints, self.cars, self.compiled)
 

@@ -319,11 +319,18 @@ def _crossing_terms(P: bytes, Q: bytes) -> tuple[tuple[float, ...], tuple[float,
     return tuple(float(x) for x in pp), tuple(float(x) for x in qq)
 
 
+def crossing_terms(P: np.ndarray, Q: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``crossing_polynomials(P, Q)`` as the tuples ``check_gain_range`` takes (memoised per pair)."""
+    return _crossing_terms(np.ascontiguousarray(P, dtype=np.float64).tobytes(),
+                           np.ascontiguousarray(Q, dtype=np.float64).tobytes())
+
+
 def check_gain_range(P: np.ndarray, Q: np.ndarray, gain: float, tau: float = 0.0) -> None:
     """``InputError`` if the crossing polynomial ``|P|^2 - g^2 |Q|^2`` overflows float64 at ``|g| = |gain|``;
-    ``SizeLimitError`` if a count at delay ``tau`` (s) may pass more crossings than a count holds exactly."""
-    pp, qq = _crossing_terms(np.ascontiguousarray(P, dtype=np.float64).tobytes(),
-                             np.ascontiguousarray(Q, dtype=np.float64).tobytes())
+    ``SizeLimitError`` if a count at delay ``tau`` (s) may pass more crossings than a count holds exactly.
+
+    ``car_counts.clear_range`` is the same arithmetic on many pairs at once: keep the two alike."""
+    pp, qq = crossing_terms(P, Q)
     g2 = float(gain) * float(gain)
     c = [a - g2 * b for a, b in zip(pp, qq)]
     if not all(math.isfinite(x) for x in c):
