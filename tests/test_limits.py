@@ -18,6 +18,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
+from halfcar_sym.core import limits
 from halfcar_sym.core.errors import SizeLimitError
 from halfcar_sym.stability.chart import chart, stable_delay_intervals, unstable_count
 from halfcar_sym.stability.crossing import crossings
@@ -338,3 +339,19 @@ def test_a_count_at_an_astronomic_delay_is_refused_before_it_is_counted(halfcar,
     assert unstable_count(halfcar, p, -1e5, 1e3, compiled=compiled) == unstable_count(halfcar, p, -1e5, 1e3)
     code, out, err = run_main(["roots", "--gain=-1e5", "--delay", "1e300", "--count", "4"])
     assert code == 2 and out == "" and err.count("\n") == 1 and "a count holds at most" in err, err
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_margin_intervals_beyond_the_limits_are_refused_before_the_trace(halfcar, compiled, monkeypatch):
+    """The plan's count (about 6e44 roots with Re s >= -200 by 1 s) and its time estimate are checked before a
+    trace starts, compiled as interpreted."""
+    p = halfcar.parameters()
+    t0 = time.perf_counter()
+    with pytest.raises(SizeLimitError, match=r"up to delay 1 s: about 6\.0\de\+44 roots"):
+        stable_delay_intervals(halfcar, p, 3e5, 1.0, 200.0, compiled=compiled)
+    monkeypatch.setattr(limits, "TIME_LIMIT", 1e-9)
+    with pytest.raises(SizeLimitError, match=r"margin 0\.5 1/s at gain -130000: about .* of computing"):
+        stable_delay_intervals(halfcar, p, -1.3e5, 0.2, 0.5, compiled=compiled)
+    assert time.perf_counter() - t0 < 5.0
+    monkeypatch.undo()
+    assert stable_delay_intervals(halfcar, p, -1.3e5, 0.2, 0.5, compiled=compiled)  # within the limits: found
