@@ -70,6 +70,9 @@ def build_config(args: argparse.Namespace, before_optimum: Callable[[str], None]
         raise CliError("give both --gain and --delay, or neither (then the nominal optimum is used)")
     if args.analysis == "optimise" and controls.given(args):
         raise CliError("--analysis optimise re-optimises (g, tau) per sample: drop --gain and --delay (and --control)")
+    if args.analysis != "stability" and args.delay_max is not None:
+        raise CliError(f"--delay-max is the window of the stable delay intervals, which --analysis {args.analysis} "
+                       "does not compute: drop it")
     if args.design not in DESIGNS:  # argparse choices already check; kept for API callers
         raise CliError(f"unknown design {args.design!r}")
     if args.analysis == "optimise":
