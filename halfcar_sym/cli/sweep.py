@@ -203,7 +203,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "re-optimised per sample (default %(default)s)")
     add_point_options(group, default="default: the nominal optimum")
     group.add_argument("--delay-max", type=positive_number, metavar="T",
-                       help=f"window top for the stable delay intervals, s (default max({DEFAULT_DELAY_MAX}, 2 tau))")
+                       help="window top for the stable delay intervals (stability analysis only), s "
+                       f"(default max({DEFAULT_DELAY_MAX}, 2 tau))")
     group = parser.add_argument_group("execution")
     where = group.add_mutually_exclusive_group()
     where.add_argument("--workers", type=positive_int, metavar="K",
