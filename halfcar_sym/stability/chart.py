@@ -274,11 +274,13 @@ def _axis_intervals(P, Q, pp, qq, g, lo, hi):
 
 
 @njit(cache=True)
-def _margin_column_intervals(P, Q, g, alpha, lo, hi, w_top, max_steps):
-    """Stable intervals in ``[lo, hi]`` of one gain with a margin, and the trace's steps (-1: it ran out)."""
+def _margin_column_intervals(P, Q, g, alpha, lo, hi, w_top, iv, max_steps):
+    """Stable intervals in ``[lo, hi]`` of one gain with a margin, and the trace's steps (-1: it ran out).
+
+    ``iv``: the gain's admissible intervals up to ``hi`` from its plan (``_plan_margin``), not computed again.
+    """
     Ps, Qs = shifted(P, Q, alpha)
     n0 = count_at_zero(Ps, Qs, g)
-    iv = head_intervals(Ps, Qs, g, alpha, hi, w_top)
     taus, _, changes, steps = head_events(Ps, Qs, g, alpha, hi, iv, max_steps)
     tail = tail_data(Ps, Qs, g, alpha, w_top)
     return margin_intervals(Ps, Qs, g, alpha, n0, taus, changes, tail, lo, hi), steps
@@ -300,11 +302,13 @@ def stable_delay_intervals(
         pp, qq = run(crossing_polynomials)(P, Q)
         rows = run(_axis_intervals)(P, Q, pp, qq, float(g), 0.0, float(tau_max))
         return [(float(a), float(b)) for a, b in rows]
-    w_top, _, _, plan_steps, _ = _margin_plan(P, Q, np.array([float(g)]), float(margin), float(tau_max), compiled)
+    w_top, head, n_head, plan_steps, _ = _margin_plan(P, Q, np.array([float(g)]), float(margin), float(tau_max),
+                                                      compiled)
     steps = float(plan_steps[0])
     limits.check_time(f"margin {margin:g} 1/s at gain {g:g}", steps * limits.SECONDS_PER_TRACE_STEP)
     trace = runner(compiled or steps > INTERPRETED_TRACE_STEPS)(_margin_column_intervals)
-    rows, used = trace(P, Q, float(g), float(margin), 0.0, float(tau_max), w_top, _budget(steps))
+    iv = np.ascontiguousarray(head[0, : n_head[0]])
+    rows, used = trace(P, Q, float(g), float(margin), 0.0, float(tau_max), w_top, iv, _budget(steps))
     if used < 0:
         raise _trace_too_long(g, margin, _budget(steps))
     return [(float(a), float(b)) for a, b in rows]
