@@ -31,6 +31,7 @@ from halfcar_sym.report.robust_design_section import prepare_helper, robust_desi
 from halfcar_sym.report.shared_work import SharedJobs
 from halfcar_sym.report.stability_sections import characteristic_section, chart_section, routh_section
 from halfcar_sym.report.time_sections import time_section
+from halfcar_sym.timedomain.simulate import simulate
 
 #: Processes a report may use: with 2 the robust design's jobs start beside the other sections.
 WORKER_CHOICES = (1, 2)
@@ -78,6 +79,17 @@ def _summary(claims: list[Claim]) -> str:
     return "## Summary\n\n" + table(["model", "claim", "paper", "ours", "verdict"], rows)
 
 
+def compile_integrator() -> None:
+    """Compile the time integrator (a short run of the paper's point), which only this process needs.
+
+    With a helper this runs first: on an empty numba cache the helper meanwhile compiles the root-isolation
+    and crossing kernels that both processes need, and this process's searches then load them from the
+    cache instead of compiling them a second time.  On a warm cache it only loads the integrator.
+    """
+    model = load_model("halfcar")
+    simulate(model, model.defaults, paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY, 0.05, paper.FORCE, paper.OMEGA)
+
+
 def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], None], workers: int = 1) -> list[Claim]:
     """Write ``README.md``, ``summary.json`` and the figures into ``folder``; return the summary rows.
 
@@ -87,6 +99,8 @@ def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], Non
     design = "halfcar" in models
     jobs = section_jobs() if design else ()
     with SharedJobs(jobs, workers - 1 if jobs else 0, prepare_helper) as robust:
+        if robust.helpers:
+            compile_integrator()
         claims: list[Claim] = []
         bodies = []
         total = len(models) * len(SECTIONS)

@@ -88,6 +88,11 @@ class SharedJobs:
                 self._helpers, self._process = 0, None
         return self
 
+    @property
+    def helpers(self) -> int:
+        """1 while a helper process takes jobs, 0 if every job runs in this process (also when none could start)."""
+        return self._helpers
+
     def helper_taken(self) -> int:
         """How many jobs the helper has taken so far (0 without one)."""
         if not self._helpers:
