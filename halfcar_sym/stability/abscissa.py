@@ -28,8 +28,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from halfcar_sym.core import jit
 from halfcar_sym.stability import roots
 from halfcar_sym.stability.crossing import TWO_PI, count_at, crossing_polynomials, crossing_table
 from halfcar_sym.stability.polynomials import horner_complex, linear_combination, shift
@@ -51,7 +51,7 @@ SAME_ROOT = roots.SAME_ROOT
 ON_LINE = roots.ON_LINE
 
 
-@njit(cache=True)
+@jit.kernel
 def polynomial_roots(c):
     """All roots of the real polynomial ``c`` (highest degree first, ``c[0] != 0``) by Aberth's iteration.
 
@@ -87,7 +87,7 @@ def polynomial_roots(c):
     return z, done
 
 
-@njit(cache=True)
+@jit.kernel
 def newton(P, Q, g, tau, s, iterations):
     """A root of ``P(s) + g e^{-s tau} Q(s)`` by Newton's method from ``s``; ``(root, converged)``."""
     for _ in range(iterations):
@@ -106,7 +106,7 @@ def newton(P, Q, g, tau, s, iterations):
     return s, False
 
 
-@njit(cache=True)
+@jit.kernel
 def deflated_newton(P, Q, g, tau, s, known, iterations):
     """A root other than ``known`` by Newton's method on ``(P + g e^{-s tau} Q) / (s - known)``; ``(root, ok)``."""
     for _ in range(iterations):
@@ -128,7 +128,7 @@ def deflated_newton(P, Q, g, tau, s, known, iterations):
     return s, False
 
 
-@njit(cache=True)
+@jit.inner
 def _slope(P, Q, g, tau, s):
     """``ds/dtau`` along the root branch through ``s`` (implicit derivative of ``P + g e^{-s tau} Q = 0``)."""
     pv, dp = horner_complex(P, s)
@@ -138,7 +138,7 @@ def _slope(P, Q, g, tau, s):
     return s * e * qv / d if d != 0 else complex(math.nan, math.nan)
 
 
-@njit(cache=True)
+@jit.kernel
 def follow(P, Q, g, t0, t1, s):
     """Carry the root ``s`` at delay ``t0`` along its branch to ``t1`` (either way): Euler predictor, Newton
     corrector, the step halved whenever the corrector lands far from the prediction.  ``(root, ok)``.
@@ -167,7 +167,7 @@ def follow(P, Q, g, t0, t1, s):
     return s, True
 
 
-@njit(cache=True)
+@jit.inner
 def _weights(found, k):
     """``(re, im, multiplicity)`` of the first ``k`` roots found (upper half plane; 2 for a pair)."""
     out = np.empty((k, 3))
@@ -178,7 +178,7 @@ def _weights(found, k):
     return out
 
 
-@njit(cache=True)
+@jit.kernel
 def _agrees(w, line, exact):
     """Whether the roots ``w`` with ``Re s >= line`` can number ``exact`` (a root on the line counts either way)."""
     surely = 0
@@ -192,7 +192,7 @@ def _agrees(w, line, exact):
     return surely <= exact <= possibly
 
 
-@njit(cache=True)
+@jit.kernel
 def count_right_of(P, Q, g, tau, line):
     """Exact number of roots of ``P + g e^{-s tau} Q`` with ``Re s >= line`` (D-subdivision).
 
@@ -202,7 +202,7 @@ def count_right_of(P, Q, g, tau, line):
     return count_at(shift(P, line), shift(Q, line), g * math.exp(-line * tau), tau)
 
 
-@njit(cache=True)
+@jit.inner
 def _add(found, k, s):
     """Append ``s`` (folded into the upper half plane) to ``found[:k]`` unless already there; the new ``k``."""
     if abs(s.imag) <= 1e-10 * max(1.0, abs(s)):
@@ -216,7 +216,7 @@ def _add(found, k, s):
     return k + 1
 
 
-@njit(cache=True)
+@jit.inner
 def _from_limit(P, Q, g, tau, found, k):
     """Roots at ``tau`` reached from the roots of ``P + g Q``: by Newton from the first-order prediction,
     else along the branch."""
@@ -241,7 +241,7 @@ def _from_limit(P, Q, g, tau, found, k):
     return k
 
 
-@njit(cache=True)
+@jit.inner
 def _real_pair(P, Q, g, tau, x, found, k):
     """The two real roots that a pair meeting on the real axis near ``x`` split into: Newton from ``x``,
     then Newton deflated by the first from ``x`` again."""
@@ -253,7 +253,7 @@ def _real_pair(P, Q, g, tau, x, found, k):
     return _add(found, k, s) if ok else k
 
 
-@njit(cache=True)
+@jit.inner
 def _from_crossings(P, Q, g, tau, found, k):
     """Roots at ``tau`` reached from the axis: each crossing ``i w`` at its delays ``(theta + 2 pi j) / w``
     up to the first one past ``tau`` (roots that came in from the left as the delay grew), followed to ``tau``.
@@ -275,7 +275,7 @@ def _from_crossings(P, Q, g, tau, found, k):
     return k
 
 
-@njit(cache=True)
+@jit.inner
 def _checked(P, Q, g, tau, exact, found, k):
     """``(ok, abscissa, frequency)`` from the roots ``found[:k]``, if the exact counts vouch for them."""
     if k == 0:
@@ -300,7 +300,7 @@ def _checked(P, Q, g, tau, exact, found, k):
     return True, top, abs(w[best, 1])
 
 
-@njit(cache=True)
+@jit.kernel
 def verified_abscissa(P, Q, g, tau, exact):
     """``(ok, abscissa, frequency)`` of one sample whose exact count with ``Re s >= 0`` is ``exact``.
 

@@ -29,9 +29,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from halfcar_sym.core import limits
+from halfcar_sym.core import jit, limits
 from halfcar_sym.core.errors import InputError, SizeLimitError
 from halfcar_sym.core.interpret import compile_for, interpreted, runner
 from halfcar_sym.core.loader import Model
@@ -136,7 +135,7 @@ def _check(g: float, tau: float, margin: float) -> None:
 # Planning: what a margin computation will take, before it is done
 
 
-@njit(cache=True)
+@jit.kernel
 def _plan_margin(P, Q, gains, alpha, tau_max, w_top):
     """Per gain: the head's admissible intervals (padded, with their number), estimated trace steps, and the
     tail's crossing count up to ``tau_max``."""
@@ -230,7 +229,7 @@ def is_stable(model: Model, p: np.ndarray, g: float, tau: float, margin: float =
 # Stable intervals from crossing events
 
 
-@njit(cache=True)
+@jit.kernel
 def _intervals(n0, taus, changes, lo, hi):
     """Rows ``(a, b)``: delay intervals inside ``[lo, hi]`` where the count is 0 (see ``intervals_from_events``)."""
     out = np.empty((taus.shape[0] + 1, 2))
@@ -266,14 +265,14 @@ def intervals_from_events(
     return [(float(a), float(b)) for a, b in rows]
 
 
-@njit(cache=True)
+@jit.kernel
 def _axis_intervals(P, Q, pp, qq, g, lo, hi):
     """Stable intervals in ``[lo, hi]`` of one gain, margin 0, from the crossings up to the horizon."""
     n0, taus, _, changes = decisive_events(P, Q, pp, qq, g, hi)
     return _intervals(n0, taus, changes, lo, hi)
 
 
-@njit(cache=True)
+@jit.kernel
 def _margin_column_intervals(P, Q, g, alpha, lo, hi, w_top, iv, max_steps):
     """Stable intervals in ``[lo, hi]`` of one gain with a margin, and the trace's steps (-1: it ran out).
 
@@ -318,7 +317,7 @@ def stable_delay_intervals(
 # Chart columns
 
 
-@njit(cache=True)
+@jit.inner
 def _copy_rows(dst, src, n):
     """``dst[:n] = src[:n]`` element by element (slice assignment compiles numba's string formatting)."""
     for i in range(n):
@@ -326,7 +325,7 @@ def _copy_rows(dst, src, n):
             dst[i, k] = src[i, k]
 
 
-@njit(cache=True)
+@jit.inner
 def _append(buf, n, values):
     """``buf`` (rows x k, float) with room for one more row, the row written at ``n``."""
     if n >= buf.shape[0]:
@@ -338,12 +337,12 @@ def _append(buf, n, values):
     return buf, n + 1
 
 
-@njit(cache=True)
+@jit.inner
 def _change_of(slot):
     return (2, -2, 1, -1)[slot]
 
 
-@njit(cache=True)
+@jit.inner
 def _emit_gap(rows, n_rows, first_t, first_w, counts):
     """Append the merged rows ``(delay, frequency, change, events)`` of one gap, by delay."""
     left = 0
@@ -369,7 +368,7 @@ def _emit_gap(rows, n_rows, first_t, first_w, counts):
     return rows, n_rows
 
 
-@njit(cache=True)
+@jit.inner
 def _slot(change):
     if change == 2:
         return 0
@@ -378,7 +377,7 @@ def _slot(change):
     return 2 if change == 1 else 3
 
 
-@njit(cache=True)
+@jit.inner
 def _axis_column(P, Q, pp, qq, g, delays, counts_row, rows, n_rows):
     """Margin 0, one gain: counts at ``delays`` (ascending) in closed form, merged rows and stable intervals.
 
@@ -428,7 +427,7 @@ def _axis_column(P, Q, pp, qq, g, delays, counts_row, rows, n_rows):
     return n0, done.sum(), rows, n_rows, _intervals(n0, taus, chs, lo, hi)
 
 
-@njit(cache=True)
+@jit.inner
 def _margin_column(P, Q, Ps, Qs, g, alpha, delays, w_top, iv, max_steps, counts_row, rows, n_rows):
     """Margin > 0, one gain: counts at ``delays`` (ascending), merged rows and stable intervals.
 
@@ -481,7 +480,7 @@ def _margin_column(P, Q, Ps, Qs, g, alpha, delays, w_top, iv, max_steps, counts_
     return n0, n_ev + done, steps, rows, n_rows, found
 
 
-@njit(cache=True)
+@jit.kernel
 def _axis_block(P, Q, gains, delays, counts, n0, totals, starts, rows, n_rows, iv_starts, ivs, n_ivs):
     """Margin 0: a block of gain columns (delays ascending); the row and interval buffers grow as needed."""
     pp, qq = crossing_polynomials(P, Q)
@@ -494,7 +493,7 @@ def _axis_block(P, Q, gains, delays, counts, n0, totals, starts, rows, n_rows, i
     return rows, n_rows, ivs, n_ivs
 
 
-@njit(cache=True)
+@jit.kernel
 def _margin_block(P, Q, gains, delays, alpha, w_top, head, n_head, budgets, counts, n0, totals, starts, rows,
                   n_rows, iv_starts, ivs, n_ivs):
     """Margin > 0: a block of gain columns (``head``, ``n_head``: their admissible intervals from the plan);
@@ -514,7 +513,7 @@ def _margin_block(P, Q, gains, delays, alpha, w_top, head, n_head, budgets, coun
     return -1, rows, n_rows, ivs, n_ivs
 
 
-@njit(cache=True)
+@jit.kernel
 def _plan_axis(P, Q, gains, lo, hi, n_delays):
     """Margin 0, per gain: crossings up to ``hi`` (what the rows merge) and those the intervals need."""
     pp, qq = crossing_polynomials(P, Q)

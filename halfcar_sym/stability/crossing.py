@@ -22,9 +22,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from halfcar_sym.core import limits
+from halfcar_sym.core import jit, limits
 from halfcar_sym.core.errors import InputError, ModelError
 from halfcar_sym.core.interpret import interpreted
 from halfcar_sym.core.loader import Model
@@ -46,7 +45,7 @@ TWO_PI = 2.0 * math.pi
 COMMON_ROOT = 1e-10
 
 
-@njit(cache=True)
+@jit.kernel
 def crossing_polynomials(P, Q):
     """``|P(i w)|^2`` and ``|Q(i w)|^2`` as polynomials in ``z = w^2``, the second padded to the first's length."""
     pp = square_magnitude(P)
@@ -58,7 +57,7 @@ def crossing_polynomials(P, Q):
     return pp, qq
 
 
-@njit(cache=True)
+@jit.kernel
 def column_crossings(P, Q, pp, qq, g, omega, theta, change):
     """Crossing frequencies of gain ``g``: fills ``omega``, ``theta`` (in ``(0, 2 pi]``) and ``change`` (+-2 or 0).
 
@@ -98,7 +97,7 @@ def column_crossings(P, Q, pp, qq, g, omega, theta, change):
     return count
 
 
-@njit(cache=True)
+@jit.kernel
 def crossing_table(P, Q, pp, qq, g):
     """``(omega, theta, change, m)``: ``column_crossings`` of gain ``g`` into fresh arrays, ``m`` rows used."""
     n = pp.shape[0]
@@ -109,7 +108,7 @@ def crossing_table(P, Q, pp, qq, g):
     return omega, theta, change, m
 
 
-@njit(cache=True)
+@jit.inner
 def _passed(omega, theta, change, m, tau):
     """The count's change from ``tau = 0`` to ``tau`` over ``m`` crossing frequencies (``crossings_before``)."""
     total = 0
@@ -119,7 +118,7 @@ def _passed(omega, theta, change, m, tau):
     return total
 
 
-@njit(cache=True)
+@jit.kernel
 def crossings_before(w, th, ch, tau):
     """How many crossing delays ``(th + 2 pi k) / w`` the count has passed at ``tau``.
 
@@ -132,14 +131,14 @@ def crossings_before(w, th, ch, tau):
     return int(math.ceil(x)) if x > 0.0 else 0
 
 
-@njit(cache=True)
+@jit.kernel
 def crossings_up_to(w, th, tau):
     """How many crossing delays ``(th + 2 pi k) / w``, ``k >= 0``, are ``<= tau`` (a float)."""
     x = w * tau - th
     return math.floor(x / TWO_PI) + 1.0 if x >= 0.0 else 0.0
 
 
-@njit(cache=True)
+@jit.kernel
 def interval_horizon(n0, omega, theta, change, m):
     """A delay (s) from which on the count is at least 1 for good (``inf`` if no such bound is known).
 
@@ -172,7 +171,7 @@ def interval_horizon(n0, omega, theta, change, m):
     return max(t_theta, (math.pi * (1 + 2 * n_minus - n0) + th) / s, 0.0)
 
 
-@njit(cache=True)
+@jit.kernel
 def decisive_events(P, Q, pp, qq, g, tau_max):
     """``column_events_pq`` up to ``min(tau_max, interval_horizon)``: every crossing the stable intervals need."""
     omega, theta, change, m = crossing_table(P, Q, pp, qq, g)
@@ -182,7 +181,7 @@ def decisive_events(P, Q, pp, qq, g, tau_max):
     return n0, taus, ws, chs
 
 
-@njit(cache=True)
+@jit.kernel
 def count_at(P, Q, g, tau):
     """Unstable roots (``Re s >= 0``) of ``P + g e^{-s tau} Q`` at one point, by D-subdivision."""
     n0 = routh_count(linear_combination(P, Q, g))
@@ -193,14 +192,14 @@ def count_at(P, Q, g, tau):
     return n0 + _passed(omega, theta, change, m, tau)
 
 
-@njit(cache=True)
+@jit.kernel
 def column_events(P, Q, g, tau_max):
     """Count at ``tau = 0`` and the crossing events ``(tau, w, change)`` of one gain up to ``tau_max``, by delay."""
     pp, qq = crossing_polynomials(P, Q)
     return column_events_pq(P, Q, pp, qq, g, tau_max)
 
 
-@njit(cache=True)
+@jit.kernel
 def column_events_pq(P, Q, pp, qq, g, tau_max):
     """``column_events`` with the crossing polynomials ``pp``, ``qq`` given."""
     n0 = routh_count(linear_combination(P, Q, g))
@@ -209,7 +208,7 @@ def column_events_pq(P, Q, pp, qq, g, tau_max):
     return n0, taus, ws, chs
 
 
-@njit(cache=True)
+@jit.kernel
 def count_and_events(P, Q, g, tau, tau_max):
     """``count_at(P, Q, g, tau)`` and ``column_events(P, Q, g, tau_max)`` from one crossing computation.
 
@@ -223,7 +222,7 @@ def count_and_events(P, Q, g, tau, tau_max):
     return total, n0, taus, ws, chs
 
 
-@njit(cache=True)
+@jit.kernel
 def branch_events(omega, theta, change, m, tau_max):
     """The crossing events ``(tau, w, change)`` up to ``tau_max`` of ``m`` crossing frequencies, by delay."""
     total = 0
@@ -251,7 +250,7 @@ def branch_events(omega, theta, change, m, tau_max):
     return taus, ws, chs
 
 
-@njit(cache=True)
+@jit.kernel
 def sorted_events(taus, ws, chs):
     """The events ``(taus, ws, chs)`` sorted by delay, ties in their given order (new arrays)."""
     order = stable_order(taus)
@@ -264,7 +263,7 @@ def sorted_events(taus, ws, chs):
     return t_out, w_out, c_out
 
 
-@njit(cache=True)
+@jit.kernel
 def delay_independent_bound(P, Q):
     """Infimum of ``G(w) = |P(i w) / Q(i w)|`` over ``w > 0`` and a frequency where it is reached (0: as ``w -> 0``)."""
     pp, qq = crossing_polynomials(P, Q)

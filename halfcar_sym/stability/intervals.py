@@ -5,10 +5,10 @@ In a module of its own so that a chart at margin 0 compiles nothing of ``margin`
 
 from __future__ import annotations
 
-from numba import njit
+from halfcar_sym.core import jit
 
 
-@njit(cache=True)
+@jit.kernel
 def keep_interval(out, n_out, start, end, lo, hi):
     """Write ``[start, end]`` clipped to the window ``[lo, hi]`` as row ``n_out`` of ``out`` if anything of it is
     left (a point only for a one-point window); returns the rows used."""

@@ -41,8 +41,8 @@ import cmath
 import math
 
 import numpy as np
-from numba import njit
 
+from halfcar_sym.core import jit
 from halfcar_sym.stability.crossing import crossing_polynomials, sorted_events
 from halfcar_sym.stability.intervals import keep_interval
 from halfcar_sym.stability.polynomials import (
@@ -101,7 +101,7 @@ def tail_start(P: np.ndarray, Q: np.ndarray, alpha: float) -> float:
     return w  # not reached for deg Q < deg P: the bound tends to n - m >= 1
 
 
-@njit(cache=True)
+@jit.inner
 def _ratio(Ps, Qs, g, w):
     """``R(w) = -P(s)/(g Q(s))`` at ``s = -alpha + i w`` (``Ps``, ``Qs`` shifted by ``alpha``) and ``d log R / dw``."""
     pv, dp = horner_complex(Ps, 1j * w)
@@ -109,7 +109,7 @@ def _ratio(Ps, Qs, g, w):
     return -pv / (g * qv), 1j * (dp / pv - dq / qv)
 
 
-@njit(cache=True)
+@jit.inner
 def _direction(Ps, Qs, g, w, tau, alpha):
     """``sign Re(ds/dtau)`` at the root ``s = -alpha + i w`` of ``P + g e^{-s tau} Q`` (-1, 0, 1)."""
     pv, dp = horner_complex(Ps, 1j * w)
@@ -124,7 +124,7 @@ def _direction(Ps, Qs, g, w, tau, alpha):
     return 0
 
 
-@njit(cache=True)
+@jit.inner
 def _push(buf_t, buf_w, buf_c, n, t, w, c):
     if n >= buf_t.shape[0]:
         new_t = np.empty(2 * buf_t.shape[0])
@@ -141,7 +141,7 @@ def _push(buf_t, buf_w, buf_c, n, t, w, c):
     return buf_t, buf_w, buf_c, n + 1
 
 
-@njit(cache=True)
+@jit.inner
 def _level_root(Ps, Qs, g, alpha, wa, wb, ra, arg_a, level, above):
     """``w`` in ``[wa, wb]`` where ``H(w) = level`` (``arg R`` continued from ``arg_a`` at ``wa``), by bisection.
 
@@ -164,14 +164,14 @@ def _level_root(Ps, Qs, g, alpha, wa, wb, ra, arg_a, level, above):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True)
+@jit.inner
 def _top2(alpha, tau_max):
     """``e^{2 alpha tau_max}`` (``inf`` beyond ``EXP_TOP``)."""
     x = 2.0 * alpha * tau_max
     return math.exp(x) if x <= EXP_TOP else math.inf
 
 
-@njit(cache=True)
+@jit.kernel
 def head_intervals(Ps, Qs, g, alpha, tau_max, w_top):
     """Admissible ``w`` (``1 <= |R| <= e^{alpha tau_max}``) inside ``[0, w_top]``: rows ``(wa, wb)``."""
     pp, qq = crossing_polynomials(Ps, Qs)
@@ -208,14 +208,14 @@ def head_intervals(Ps, Qs, g, alpha, tau_max, w_top):
     return out[:count]
 
 
-@njit(cache=True)
+@jit.inner
 def _rate(Ps, Qs, g, alpha, w):
     """The bound on ``|dH/dw|`` that sets the trace's step."""
     r, dlog = _ratio(Ps, Qs, g, w)
     return abs(math.log(abs(r))) / alpha + (w / alpha + 1.0) * abs(dlog)
 
 
-@njit(cache=True)
+@jit.kernel
 def head_steps(Ps, Qs, g, alpha, iv):
     """Estimated steps of the head trace on the intervals ``iv`` (``int |dH/dw|`` bound / ``STEP``, trapezoid
     on 9 points per interval)."""
@@ -233,7 +233,7 @@ def head_steps(Ps, Qs, g, alpha, iv):
     return total
 
 
-@njit(cache=True)
+@jit.inner
 def _real_root_event(Ps, Qs, g, alpha, tau_max):
     """``(tau, change)`` of the real root through ``s = -alpha`` (``w = 0``) up to ``tau_max``; change 0: none."""
     p0, q0 = Ps[-1], Qs[-1]
@@ -246,7 +246,7 @@ def _real_root_event(Ps, Qs, g, alpha, tau_max):
     return 0.0, 0
 
 
-@njit(cache=True)
+@jit.inner
 def _level_events(Ps, Qs, g, alpha, tau_max, w, w_new, r, arg, h_side, h_new, buf_t, buf_w, buf_c, n):
     """Push the crossings where ``H`` passes a level ``2 pi k`` between ``w`` (``H = h_side``) and ``w_new``."""
     k_a = math.floor(h_side / TWO_PI)
@@ -262,7 +262,7 @@ def _level_events(Ps, Qs, g, alpha, tau_max, w, w_new, r, arg, h_side, h_new, bu
     return buf_t, buf_w, buf_c, n
 
 
-@njit(cache=True)
+@jit.inner
 def _trace(Ps, Qs, g, alpha, tau_max, wa, wb, steps, max_steps, buf_t, buf_w, buf_c, n):
     """Follow ``H`` over ``[wa, wb]`` and push its level crossings; returns the buffers, their count and the
     steps taken so far (-1 once they exceed ``max_steps``)."""
@@ -297,7 +297,7 @@ def _trace(Ps, Qs, g, alpha, tau_max, wa, wb, steps, max_steps, buf_t, buf_w, bu
     return buf_t, buf_w, buf_c, n, steps
 
 
-@njit(cache=True)
+@jit.kernel
 def head_events(Ps, Qs, g, alpha, tau_max, iv, max_steps):
     """Crossing events ``(tau, w, change)`` with ``w`` in the intervals ``iv`` (``head_intervals``), by delay.
 
@@ -323,7 +323,7 @@ def head_events(Ps, Qs, g, alpha, tau_max, iv, max_steps):
     return taus, ws, chs, steps
 
 
-@njit(cache=True)
+@jit.inner
 def _log_ratio_root(Ps, Qs, g, lo, target):
     """``w >= lo`` with ``ln|R(w)| = target`` on the tail (``ln|R|`` increasing there): safeguarded Newton."""
     r, dlog = _ratio(Ps, Qs, g, lo)
@@ -355,7 +355,7 @@ def _log_ratio_root(Ps, Qs, g, lo, target):
     return w
 
 
-@njit(cache=True)
+@jit.kernel
 def tail_data(Ps, Qs, g, alpha, w_top):
     """The tail record (``TAIL_*`` fields): where the tail's crossings start (``|R| >= 1``, ``w >= w_top``)."""
     out = np.empty(6)
@@ -377,7 +377,7 @@ def tail_data(Ps, Qs, g, alpha, w_top):
     return out
 
 
-@njit(cache=True)
+@jit.inner
 def _tail_h(Ps, Qs, g, alpha, tail, w):
     """``H(w)`` on the tail (``arg R`` continued from the tail's start) and ``H'(w)``."""
     r, dlog = _ratio(Ps, Qs, g, w)
@@ -386,7 +386,7 @@ def _tail_h(Ps, Qs, g, alpha, tail, w):
     return w * lr / alpha + tail[TAIL_ARG] + cmath.phase(r / r0), lr / alpha + (w / alpha) * dlog.real + dlog.imag
 
 
-@njit(cache=True)
+@jit.kernel
 def tail_levels(Ps, Qs, g, alpha, tail, tau):
     """How many tail crossings have delay ``<= tau`` (s), as a float (exact below ``limits.MAX_COUNT``)."""
     if g == 0.0 or tau < tail[TAIL_TAU]:
@@ -398,7 +398,7 @@ def tail_levels(Ps, Qs, g, alpha, tail, tau):
     return max(np.floor(h / TWO_PI) - tail[TAIL_K], 0.0)
 
 
-@njit(cache=True)
+@jit.kernel
 def tail_event(Ps, Qs, g, alpha, tail, k):
     """Delay (s) and frequency (rad/s) of tail crossing ``k = 1, 2, ...`` (``H = 2 pi (k_0 + k)``)."""
     level = TWO_PI * (tail[TAIL_K] + k)
@@ -430,19 +430,19 @@ def tail_event(Ps, Qs, g, alpha, tail, k):
     return max(math.log(abs(r)) / alpha, 0.0), w
 
 
-@njit(cache=True)
+@jit.kernel
 def shifted(P, Q, alpha):
     """``P(z - alpha)`` and ``Q(z - alpha)``."""
     return shift(P, -alpha), shift(Q, -alpha)
 
 
-@njit(cache=True)
+@jit.kernel
 def count_at_zero(Ps, Qs, g):
     """Roots with ``Re s >= -alpha`` at ``tau = 0`` (Routh array of the shifted ``P + g Q``)."""
     return routh_count(linear_combination(Ps, Qs, g))
 
 
-@njit(cache=True)
+@jit.kernel
 def head_count(taus, changes, tau):
     """Sum of the head changes counted at ``tau`` (destabilising ones count at equality)."""
     total = 0
@@ -455,13 +455,13 @@ def head_count(taus, changes, tau):
     return total
 
 
-@njit(cache=True)
+@jit.kernel
 def count_from_events(n0, taus, changes, tau):
     """Unstable count at ``tau`` from the ``tau = 0`` count and sorted events (destabilising ones count at equality)."""
     return n0 + head_count(taus, changes, tau)
 
 
-@njit(cache=True)
+@jit.kernel
 def margin_intervals(Ps, Qs, g, alpha, n0, taus, changes, tail, lo, hi):
     """Delay intervals in ``[lo, hi]`` where no root has ``Re s >= -alpha``: rows ``(a, b)``, exact ends.
 

@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from halfcar_sym.core import jit
 from halfcar_sym.core.errors import ConvergenceError
 from halfcar_sym.runtime import horner as horner  # the one Horner loop, shared with the generated modules
 
@@ -29,7 +29,7 @@ SHIFT_TRIES = 4
 
 
 
-@njit(cache=True)
+@jit.kernel
 def horner_abs(c, x):
     """``sum |c_k| |x|^k``: the size of the terms of ``c(x)`` (for rounding-error scales)."""
     acc = 0.0
@@ -39,7 +39,7 @@ def horner_abs(c, x):
     return acc
 
 
-@njit(cache=True)
+@jit.kernel
 def horner_complex(c, s):
     """``c(s)`` and ``c'(s)`` for complex ``s``."""
     value = 0j
@@ -50,7 +50,7 @@ def horner_complex(c, s):
     return value, deriv
 
 
-@njit(cache=True)
+@jit.kernel
 def derivative(c):
     """Coefficients of ``c'``."""
     n = c.shape[0] - 1
@@ -62,7 +62,7 @@ def derivative(c):
     return d
 
 
-@njit(cache=True)
+@jit.kernel
 def trim(c):
     """``c`` without leading zero coefficients (at least one coefficient kept)."""
     k = 0
@@ -71,7 +71,7 @@ def trim(c):
     return c[k:].copy()
 
 
-@njit(cache=True)
+@jit.kernel
 def shift(c, a):
     """Coefficients of ``c(z + a)`` (repeated synthetic division)."""
     out = c.copy()
@@ -82,7 +82,7 @@ def shift(c, a):
     return out
 
 
-@njit(cache=True)
+@jit.kernel
 def square_magnitude(c):
     """Coefficients in ``z = w^2`` of ``|c(i w)|^2 = c(i w) c(-i w)`` (degree ``deg c``)."""
     n = c.shape[0] - 1
@@ -100,7 +100,7 @@ def square_magnitude(c):
     return out
 
 
-@njit(cache=True)
+@jit.kernel
 def linear_combination(a, b, beta):
     """Coefficients of ``a + beta b`` (``b`` of degree <= ``deg a``, aligned at the constant term)."""
     out = a.copy()
@@ -110,7 +110,7 @@ def linear_combination(a, b, beta):
     return out
 
 
-@njit(cache=True)
+@jit.kernel
 def root_bound(c):
     """Fujiwara's bound on the moduli of the roots of ``c`` (leading coefficient non-zero)."""
     n = c.shape[0] - 1
@@ -129,7 +129,7 @@ def root_bound(c):
 STALLED_STEPS = 3
 
 
-@njit(cache=True)
+@jit.inner
 def _bracketed_root(c, lo, hi, flo, fhi):
     """The root of ``c`` in ``[lo, hi]`` where ``c(lo) = flo`` and ``c(hi) = fhi`` differ in sign.
 
@@ -179,7 +179,7 @@ def _bracketed_root(c, lo, hi, flo, fhi):
     return x
 
 
-@njit(cache=True)
+@jit.inner
 def _roots_between(c, points, n_points, roots, mult):
     """Roots of ``c`` (monotone between consecutive ``points``); returns how many, multiplicity 1 or 2."""
     count = 0
@@ -203,7 +203,7 @@ def _roots_between(c, points, n_points, roots, mult):
     return count
 
 
-@njit(cache=True)
+@jit.kernel
 def real_roots(c, lo, hi):
     """Real roots of ``c`` in the open interval ``(lo, hi)``, ascending, and their multiplicity (1, or 2 = touching).
 
@@ -248,7 +248,7 @@ def real_roots(c, lo, hi):
     return roots[:0], mult[:0]
 
 
-@njit(cache=True)
+@jit.inner
 def _routh_changes(c):
     """Sign changes in the first column of the Routh array of ``c`` (trimmed, degree >= 1, ``c[-1] != 0``);
     -1 if an entry of that column vanishes or cancels to rounding level."""
@@ -283,7 +283,7 @@ def _routh_changes(c):
     return changes
 
 
-@njit(cache=True)
+@jit.kernel
 def routh_count(c):
     """Number of roots of ``c`` with ``Re s >= 0`` (leading coefficient non-zero).
 

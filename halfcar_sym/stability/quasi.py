@@ -28,8 +28,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from halfcar_sym.core import jit
 from halfcar_sym.core.errors import InputError, ModelError
 
 #: Zero-on-contour and convergence statuses of ``half_winding``.
@@ -97,7 +97,7 @@ def prepare(system) -> QuasiPolynomial:
                            keys[keep], delays)
 
 
-@njit(cache=True)
+@jit.kernel
 def qp_eval(coeffs, exps, s):
     """``f(s)`` and ``f'(s)`` of the quasi-polynomial ``(coeffs, exps)`` at complex ``s``."""
     f = 0j
@@ -114,7 +114,7 @@ def qp_eval(coeffs, exps, s):
     return f, df
 
 
-@njit(cache=True)
+@jit.kernel
 def newton_refine(coeffs, exps, starts, iterations, step_tol):
     """Newton's method on ``f`` from each start; (ends, converged: relative step below ``step_tol``)."""
     n = starts.shape[0]
@@ -137,7 +137,7 @@ def newton_refine(coeffs, exps, starts, iterations, step_tol):
     return out, ok
 
 
-@njit(cache=True)
+@jit.kernel
 def half_winding(coeffs, exps, vertices, max_evaluations, min_step):
     """Change of ``arg f`` along the polyline ``vertices``; (radians, evaluations, status).
 

@@ -39,8 +39,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
 
+from halfcar_sym.core import jit
 from halfcar_sym.core.errors import ConvergenceError, DisagreementError, InputError, ModelError
 from halfcar_sym.core.interpret import InterpretedKernels, interpreted
 from halfcar_sym.core.loader import Model
@@ -152,7 +152,7 @@ def generator_matrix(a0: np.ndarray, b: np.ndarray, c: np.ndarray, tau: float, n
     return m
 
 
-@njit(cache=True)
+@jit.inner
 def _bound_terms(P, Q, G):
     """``|p_n|`` and ``c_k = |p_k| + G |q_k|`` by degree (index 0 highest) of Cauchy's polynomial."""
     n = P.shape[0] - 1
@@ -163,7 +163,7 @@ def _bound_terms(P, Q, G):
     return abs(P[0]), c, n
 
 
-@njit(cache=True)
+@jit.kernel
 def modulus_bound(P, Q, G):
     """``R`` with ``|P(s)| > G |Q(s)|`` for every ``|s| > R`` (Cauchy's bound; ``deg Q < deg P``).
 

@@ -8,10 +8,11 @@ to a few hundred finite values, for which an insertion sort is as fast.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from halfcar_sym.core import jit
 
 
-@njit(cache=True)
+@jit.kernel
 def stable_order(keys):
     """Indices that sort finite ``keys`` ascending, equal keys in their original order.
 
@@ -28,7 +29,7 @@ def stable_order(keys):
     return order
 
 
-@njit(cache=True)
+@jit.kernel
 def sort_in_place(x):
     """Sort finite values ``x`` ascending, in place; returns ``x`` (the values of ``np.sort(x)``)."""
     for i in range(1, x.shape[0]):

@@ -24,8 +24,8 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from numba import njit
 
+from halfcar_sym.core import jit
 from halfcar_sym.core.interpret import runner
 from halfcar_sym.core.loader import Model
 from halfcar_sym.stability.abscissa import verified_abscissa
@@ -34,7 +34,7 @@ from halfcar_sym.stability.crossing import count_and_events, count_at, delay_ind
 from halfcar_sym.sweep.files import Table, flat_intervals, split_intervals
 
 
-@njit(cache=True)
+@jit.kernel
 def _chunk(Ps, Qs, g, tau, delay_max, ok, abscissa, frequency, count, bound, n0, starts, ev_t, ev_c):
     """Fill the per-sample outputs; crossing events of sample ``i`` are ``ev_*[starts[i]:starts[i+1]]``.
 
@@ -60,7 +60,7 @@ def _chunk(Ps, Qs, g, tau, delay_max, ok, abscissa, frequency, count, bound, n0,
     return ev_t, ev_c
 
 
-@njit(cache=True)
+@jit.kernel
 def _abscissa_chunk(Ps, Qs, g, tau, ok, abscissa, frequency, count):
     """Fill the per-sample count at ``(g, tau)`` and the abscissa it verifies (``ok`` False: not verified)."""
     for i in range(Ps.shape[0]):
@@ -69,7 +69,7 @@ def _abscissa_chunk(Ps, Qs, g, tau, ok, abscissa, frequency, count):
         ok[i], abscissa[i], frequency[i] = verified_abscissa(P, Q, g, tau, count[i])
 
 
-@njit(cache=True)
+@jit.kernel
 def _holding(intervals, tau, delay_max):
     """``(lo, hi)`` of the row of ``intervals`` (``(k, 2)``, s) that holds ``tau``; ``(nan, nan)`` if none."""
     for j in range(intervals.shape[0]):
@@ -88,7 +88,7 @@ def holding_interval(intervals: list[tuple[float, float]], tau: float, delay_max
     return float(lo), float(hi)
 
 
-@njit(cache=True)
+@jit.kernel
 def _chunk_intervals(n0, starts, ev_t, ev_c, tau, delay_max, lo, hi):
     """Stable delay intervals of every sample in ``[0, delay_max]`` from its events, as ``(values, offsets)``.
 

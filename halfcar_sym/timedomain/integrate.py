@@ -32,8 +32,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from halfcar_sym.core import jit
 from halfcar_sym.core.errors import InputError
 
 #: Classical RK4 nodes (stages 2 and 3 share c = 1/2 but have different stage values).
@@ -107,7 +107,7 @@ class Samples(NamedTuple):
     y: np.ndarray
 
 
-@njit(cache=True)
+@jit.inner
 def _hermite_coeffs(h, theta):
     """Weights of (y0, f0, y1, f1) in the cubic Hermite interpolant on a step of length h at fraction theta."""
     t2 = theta * theta
@@ -115,7 +115,7 @@ def _hermite_coeffs(h, theta):
     return 2.0 * t3 - 3.0 * t2 + 1.0, (t3 - 2.0 * t2 + theta) * h, 3.0 * t2 - 2.0 * t3, (t3 - t2) * h
 
 
-@njit(cache=True)
+@jit.inner
 def _past_dense(j, theta, h, m, grid_y, grid_f, hist_y, hist_f, out):
     """Delayed components at t_j + theta h of a past step j (j < 0: the history grid), by cubic Hermite."""
     a, b, c, d = _hermite_coeffs(h, theta)
@@ -130,7 +130,7 @@ def _past_dense(j, theta, h, m, grid_y, grid_f, hist_y, hist_f, out):
             out[r] = a * grid_y[i0, r] + b * grid_f[i0, r] + c * grid_y[i1, r] + d * grid_f[i1, r]
 
 
-@njit(cache=True)
+@jit.inner
 def _apply(MT, v, w):
     """w = M v for M stored transposed (MT = M^T), as column updates (2-D indexing: no row views)."""
     for r in range(w.shape[0]):
@@ -189,7 +189,7 @@ def delay_memory(system: LinearDde, drive: Drive, m: int, history: HistoryGrid) 
     return DelayMemory(ring, grid_y, grid_f)
 
 
-@njit(cache=True, inline="always")
+@jit.inlined
 def _drive_at(forces, omegas, t):
     """``u(t) = sum_j forces[j] cos(omegas[j] t)``, added in order from 0.0 (one line: exactly ``F cos(w t)``)."""
     acc = 0.0
@@ -198,7 +198,7 @@ def _drive_at(forces, omegas, t):
     return acc
 
 
-@njit(cache=True, inline="always")
+@jit.inlined
 def _from_ring(step, m, n, dcols, ring, v):
     """Delayed stages of step ``step - m`` from the ring into ``v``; this step's first stage into the ring."""
     nd = dcols.shape[0]
@@ -212,7 +212,7 @@ def _from_ring(step, m, n, dcols, ring, v):
         v[n + 4 * nd + r] = ring[nxt, 0, r]
 
 
-@njit(cache=True, inline="always")
+@jit.inlined
 def _into_ring(slot, n, w, ring):
     """This step's stages 2-4 of the delayed components (``w``) into the ring."""
     nd = ring.shape[2]
@@ -222,7 +222,7 @@ def _into_ring(slot, n, w, ring):
         ring[slot, 3, r] = w[n + 3 * nd + r]
 
 
-@njit(cache=True)
+@jit.inner
 def _short_step(j, hs, h, m, grid_y, grid_f, hist_y, hist_f, MT_last, v, w, di):
     """The final step, of length ``hs < h`` (``m > 0``): delayed stages from the dense output of past step ``j``."""
     nd = di.shape[0]
@@ -236,7 +236,7 @@ def _short_step(j, hs, h, m, grid_y, grid_f, hist_y, hist_f, MT_last, v, w, di):
     _apply(MT_last, v, w)
 
 
-@njit(cache=True, inline="always")
+@jit.inlined
 def _add_squares(w, o_z, hs, sq):
     """``sq[k] += int z_k^2 dt`` over the step, by the RK4 weights on the stage outputs (at ``w[o_z:]``)."""
     nz = sq.shape[0]
@@ -248,7 +248,7 @@ def _add_squares(w, o_z, hs, sq):
         sq[k] += hs / 6.0 * (z1 * z1 + 2.0 * (z2 * z2 + z3 * z3) + z4 * z4)
 
 
-@njit(cache=True)
+@jit.kernel
 def _inside(w, n, bound):
     """Whether the new state ``w[:n]`` is finite and inside ``|y_r| <= bound``."""
     for r in range(n):
@@ -257,7 +257,7 @@ def _inside(w, n, bound):
     return True
 
 
-@njit(cache=True)
+@jit.inner
 def _store_dense(step, n, dcols, w, grid_y, grid_f):
     """Keep the delayed components and their slopes at the step's end (``w[dcols]``, ``w[n:]``) for the dense output."""
     g = (step + 1) % grid_y.shape[0]
@@ -266,7 +266,7 @@ def _store_dense(step, n, dcols, w, grid_y, grid_f):
         grid_f[g, r] = w[n + r]
 
 
-@njit(cache=True, inline="always")
+@jit.inlined
 def _end_slopes(A0, A1c, B, u0, u1, v, w, fa, fb):
     """``fa``, ``fb``: the slopes at the step's start and end, from the right-hand side."""
     n, nd = A0.shape[0], A1c.shape[1]
@@ -283,7 +283,7 @@ def _end_slopes(A0, A1c, B, u0, u1, v, w, fa, fb):
         fb[r] = b
 
 
-@njit(cache=True, inline="always")
+@jit.inlined
 def _hermite_state(hs, theta, v, fa, w, fb, yi):
     """``yi``: the state at fraction ``theta`` of a step of length ``hs``, by cubic Hermite."""
     a, b, c, d = _hermite_coeffs(hs, theta)
@@ -291,7 +291,7 @@ def _hermite_state(hs, theta, v, fa, w, fb, yi):
         yi[r] = a * v[r] + b * fa[r] + c * w[r] + d * fb[r]
 
 
-@njit(cache=True, inline="always")
+@jit.inlined
 def _write_sample(k, u, yi, di, Gy, Gd, gb, out_z, out_y):
     """Sample ``k``: outputs ``Gy yi + Gd di + gb u`` and the state ``yi``."""
     for j in range(gb.shape[0]):
@@ -305,7 +305,7 @@ def _write_sample(k, u, yi, di, Gy, Gd, gb, out_z, out_y):
         out_y[k, r] = yi[r]
 
 
-@njit(cache=True)
+@jit.kernel
 def rk4_dde(system, drive, grid, history, memory, outputs, samples, bound, sq):
     """Integrate y' = A0 y + A1 y(t - m h) + B u(t) (``u`` the ``Drive``'s cosines) by RK4, step h (module doc).
 

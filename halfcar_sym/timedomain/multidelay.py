@@ -48,9 +48,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from halfcar_sym.core import limits
+from halfcar_sym.core import jit, limits
 from halfcar_sym.core.errors import InputError, SizeLimitError
 from halfcar_sym.timedomain.integrate import ORDER, STEP_FACTOR, Samples
 
@@ -170,7 +169,7 @@ class OutputRows(NamedTuple):
 MEM_Y0, MEM_F0, MEM_Y1, MEM_F1, MEM_P0, MEM_P1 = range(6)
 
 
-@njit(cache=True)
+@jit.inner
 def _cosines(force, omega, phase, t, rate):
     """``u(t)`` (``rate`` false) or ``u'(t)`` of the sum of cosines."""
     u = 0.0
@@ -180,7 +179,7 @@ def _cosines(force, omega, phase, t, rate):
     return u
 
 
-@njit(cache=True)
+@jit.inner
 def _past(ptr, t0, t1, first, eps, lo, hi, delays, mem, neutral, v, off):
     """The delayed blocks ``D(t)`` for ``t`` = ``t0``, ``(t0 + t1)/2``, ``t1`` from block ``first`` on, into
     ``v[off + e * size]``: for every delay ``k`` the components at ``t - tau_k``, by cubic Hermite on the stored
@@ -221,7 +220,7 @@ def _past(ptr, t0, t1, first, eps, lo, hi, delays, mem, neutral, v, off):
                                               + 6.0 * (th - t2) / h * f1 + (3.0 * t2 - 2.0 * th) * p1)
 
 
-@njit(cache=True)
+@jit.inner
 def _rhs(A0, Ad, Nd, B, y, v, oy, of, u, neutral, out):
     """``out = A0 y + sum_k (Ad[k] Dy_k + Nd[k] Df_k) + B u``, delayed values ``Dy`` at ``v[oy:]`` and slopes
     ``Df`` at ``v[of:]``; with ``(y', D y', D y'', u')`` for ``(y, Dy, Df, u)`` it is the derivative ``y''``."""
@@ -239,7 +238,7 @@ def _rhs(A0, Ad, Nd, B, y, v, oy, of, u, neutral, out):
         out[r] = acc
 
 
-@njit(cache=True)
+@jit.kernel
 def _outputs(Cy, Cd, y, f, out, off):
     """``out[off + j] = (Cy y + Cd f)[j]``."""
     for j in range(Cy.shape[0]):
@@ -249,7 +248,7 @@ def _outputs(Cy, Cd, y, f, out, off):
         out[off + j] = z
 
 
-@njit(cache=True)
+@jit.inner
 def _direct(v, w, h, A0, Ad, Nd, B, cols, Cy, Cd, neutral, S):
     """The RK4 step of length ``h`` as the map ``w = step(v)`` (layout above); ``S``: (8, n) scratch."""
     n, nd, nc, nz = A0.shape[0], Ad.shape[0], cols.shape[0], Cy.shape[0]
@@ -280,7 +279,7 @@ def _direct(v, w, h, A0, Ad, Nd, B, cols, Cy, Cd, neutral, S):
             w[3 * n + i], w[3 * n + nc + i] = P[cols[i]], K2[cols[i]]
 
 
-@njit(cache=True)
+@jit.inner
 def _build(MT, h, A0, Ad, Nd, B, cols, Cy, Cd, neutral, S):
     """``MT``: the transpose of the matrix of ``_direct`` for steps of length ``h``."""
     v, w = np.zeros(MT.shape[0]), np.zeros(MT.shape[1])
@@ -292,7 +291,7 @@ def _build(MT, h, A0, Ad, Nd, B, cols, Cy, Cd, neutral, S):
         v[j] = 0.0
 
 
-@njit(cache=True)
+@jit.inner
 def _memory(t, y, f, p, ring):
     """The step memory with the history's pseudo-steps (grid ``t``) in slots ``0 .. H - 1``."""
     H, nc = t.shape[0] - 1, y.shape[1]
@@ -306,7 +305,7 @@ def _memory(t, y, f, p, ring):
     return mem
 
 
-@njit(cache=True)
+@jit.kernel
 def rk4_delays(system, cols, harm, plan, start, outputs, G, samples, bound, sq):
     """Integrate ``system`` (``DelayedRhs``) by RK4 over the steps of ``plan`` from the history ``start``.
 

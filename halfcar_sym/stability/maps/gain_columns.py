@@ -31,9 +31,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from halfcar_sym.core import limits
+from halfcar_sym.core import jit, limits
 from halfcar_sym.core.errors import DisagreementError, ModelError
 from halfcar_sym.stability.crossing import count_at, sorted_events
 from halfcar_sym.stability.maps.kernels import (
@@ -56,7 +55,7 @@ GAP_RTOL = 1e-9
 REFINE_STEPS = 200
 
 
-@njit(cache=True)
+@jit.kernel
 def _values(Pr, Qr, c, tau, s):
     """``A, dA/ds, B, dB/ds`` at ``s`` for column gain ``c`` and delay ``tau``."""
     e = cmath.exp(-s * tau)
@@ -74,13 +73,13 @@ def _values(Pr, Qr, c, tau, s):
     return a, da, b, db
 
 
-@njit(cache=True)
+@jit.inner
 def _f(Pr, Qr, c, tau, w):
     a, _, b, _ = _values(Pr, Qr, c, tau, 1j * w)
     return (a * b.conjugate()).imag
 
 
-@njit(cache=True)
+@jit.kernel
 def _refine(Pr, Qr, c, tau, lo, hi, flo, fhi):
     """The zero of ``f`` in ``[lo, hi]`` (``flo``, ``fhi`` of opposite signs or one zero): Illinois steps, a bisection
     whenever the bracket failed to halve."""
@@ -116,7 +115,7 @@ def _refine(Pr, Qr, c, tau, lo, hi, flo, fhi):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True)
+@jit.kernel
 def delay_samples(Pv, dPv, Qv, dQv, w, tau, uv):
     """Rows ``(u, v, du/dw, dv/dw)`` of ``uv`` on the grid at delay ``tau``: ``f = u + c v`` for column gain ``c``.
 
@@ -138,7 +137,7 @@ def delay_samples(Pv, dPv, Qv, dQv, w, tau, uv):
         uv[3, j] = (w1 * c2 + d1 * w2.conjugate()).imag
 
 
-@njit(cache=True)
+@jit.inner
 def _add_event(Pr, Qr, c, tau, w, klo, khi, ev, n_ev):
     """Append ``(k, w, change)`` of the root ``s = i w`` (``w > 0``) if its gain lies in the window."""
     a, da, b, db = _values(Pr, Qr, c, tau, complex(0.0, w))
@@ -155,7 +154,7 @@ def _add_event(Pr, Qr, c, tau, w, klo, khi, ev, n_ev):
     return push_row(ev, n_ev, k, w, ch)
 
 
-@njit(cache=True)
+@jit.inner
 def _static_event(Pr, Qr, c, tau, klo, khi, ev, n_ev):
     """Append the real-root crossing at ``s = 0`` (``w = 0``, change ``+-1``) if its gain lies in the window.
 
@@ -182,7 +181,7 @@ def _static_event(Pr, Qr, c, tau, klo, khi, ev, n_ev):
     return push_row(ev, n_ev, k, 0.0, ch)
 
 
-@njit(cache=True)
+@jit.kernel
 def column_events(Pr, Qr, uv, w, c, tau, klo, khi):
     """The crossings ``(k, w, change)`` of one column with ``klo <= k <= khi``, sorted by ``k`` (``uv`` from
     ``delay_samples`` at ``tau``)."""
@@ -217,7 +216,7 @@ def column_events(Pr, Qr, uv, w, c, tau, klo, khi):
     return ks, ws, chs
 
 
-@njit(cache=True)
+@jit.kernel
 def exact_count(Pr, Qr, c, k, tau):
     """Roots with ``Re s >= 0`` at gains ``c``, ``k`` and delay ``tau``, by the single-delay D-subdivision (and
     the real root that passes ``s = 0`` when that is a root at every delay, ``kernels.zero_root_passes``)."""
@@ -226,7 +225,7 @@ def exact_count(Pr, Qr, c, k, tau):
     return count_at(P, Q, 1.0, tau) + zero_root_passes(P, Q, tau)
 
 
-@njit(cache=True)
+@jit.kernel
 def column_walk(Pr, Qr, c, tau, ks, kev, chs, counts_row):
     """Counts at the ascending grid gains ``ks`` from the exact bottom count and the crossings, checked.
 
@@ -265,7 +264,7 @@ def column_walk(Pr, Qr, c, tau, ks, kev, chs, counts_row):
     return base, True, 0.0, 0, 0
 
 
-@njit(cache=True)
+@jit.kernel
 def gain_block(Pr, Qr, cs, taus, ks, w, counts, ok, bad, ivs, iv_start, evs, ev_start):
     """Columns ``(cs[i], taus[i])`` over the grid gains ``ks``: counts, checks, stable intervals and crossings.
 

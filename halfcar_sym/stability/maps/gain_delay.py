@@ -27,8 +27,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-from numba import njit
 
+from halfcar_sym.core import jit
 from halfcar_sym.core.errors import DisagreementError, InputError
 from halfcar_sym.core.interpret import compile_for, runner
 from halfcar_sym.core.ranges import square_magnitude
@@ -59,7 +59,7 @@ CURVE_SAMPLES = 1500
 CURVE_BRANCHES = 40
 
 
-@njit(cache=True)
+@jit.kernel
 def _delay_block(P0, P2, Q0, Q2, gains, delays, counts, ivs, iv_start, evs, ev_start):
     """Columns of gains over the ascending ``delays``: counts in closed form, stable intervals, decisive crossings.
 

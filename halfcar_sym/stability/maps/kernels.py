@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from halfcar_sym.core import jit
 from halfcar_sym.stability.polynomials import horner_complex
 
 #: ``|D(0)|`` below this times the size of its terms is zero (a root at ``s = 0``).
@@ -23,7 +23,7 @@ STATIC_RTOL = 1e-12
 SUSPECT_POINTS = 16
 
 
-@njit(cache=True)
+@jit.kernel
 def push_row(buf, n, a, b, c):
     """``buf`` (rows x 3) with row ``n`` set to ``(a, b, c)``, grown if full; returns ``(buf, n + 1)``."""
     if n >= buf.shape[0]:
@@ -38,7 +38,7 @@ def push_row(buf, n, a, b, c):
     return buf, n + 1
 
 
-@njit(cache=True)
+@jit.kernel
 def stable_runs(n0, values, changes, start, lo, hi, buf, n):
     """Append to ``buf`` the runs inside ``[lo, hi]`` where the count is 0; returns ``(buf, n)``.
 
@@ -65,7 +65,7 @@ def stable_runs(n0, values, changes, start, lo, hi, buf, n):
     return buf, n
 
 
-@njit(cache=True)
+@jit.kernel
 def sample_rows(rows, w):
     """``rows[r](i w_j)`` and their ``s``-derivatives, complex ``(R, N)`` each, for polynomials ``rows`` (R, width)."""
     n_r = rows.shape[0]
@@ -80,7 +80,7 @@ def sample_rows(rows, w):
     return values, derivs
 
 
-@njit(cache=True)
+@jit.kernel
 def suspect(fa, da, fb, db, h):
     """Whether the cubic Hermite model of ``f`` on an interval of length ``h`` (values ``fa``, ``fb``, slopes
     ``da``, ``db``, same sign of ``fa`` and ``fb``) dips to the other side of zero."""
@@ -102,7 +102,7 @@ def suspect(fa, da, fb, db, h):
 SIGN_CHANGE, SUSPECT = 1.0, 2.0
 
 
-@njit(cache=True)
+@jit.kernel
 def brackets(f, df, w, out, n_out):
     """Append to ``out`` rows ``(j, kind, 0)`` for the grid intervals ``[w_j, w_{j+1}]`` where the samples ``f``
     change sign (``SIGN_CHANGE``; a zero sample opens one on its right) and those where they do not but the cubic
@@ -117,7 +117,7 @@ def brackets(f, df, w, out, n_out):
     return out, n_out
 
 
-@njit(cache=True)
+@jit.kernel
 def taylor_at_zero(p, q, tau):
     """``D(0), D'(0), D''(0)`` of ``D = p(s) + q(s) e^{-s tau}`` and the size ``|p(0)| + |q(0)|`` of its terms."""
     n, m = p.shape[0], q.shape[0]
@@ -126,7 +126,7 @@ def taylor_at_zero(p, q, tau):
     return p0 + q0, p1 + q1 - tau * q0, p2 + q2 - 2.0 * tau * q1 + tau * tau * q0, abs(p0) + abs(q0)
 
 
-@njit(cache=True)
+@jit.kernel
 def zero_root_passes(P, Q, tau):
     """The count's change on ``(0, tau]`` from a real root passing ``s = 0`` when ``s = 0`` is a root of
     ``P + Q e^{-s tau}`` at every delay (``P(0) + Q(0) = 0``); 0 otherwise.

@@ -36,8 +36,8 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
-from numba import njit
 
+from halfcar_sym.core import jit
 from halfcar_sym.core.errors import DisagreementError, InputError, ModelError
 from halfcar_sym.core.ranges import square_magnitude
 from halfcar_sym.stability.crossing import (
@@ -64,7 +64,7 @@ MIN_PER_INTERVAL = 64
 BASE_SAMPLES = 1024
 
 
-@njit(cache=True)
+@jit.kernel
 def _F(p, tau1, w):
     """``F(w)`` and ``P(i w)``, ``p2(i w)`` of a column (rows of ``p``: ``p0, p1, p2``)."""
     s = complex(0.0, w)
@@ -75,7 +75,7 @@ def _F(p, tau1, w):
     return (big * big.conjugate()).real - (a2 * a2.conjugate()).real, big, a2
 
 
-@njit(cache=True)
+@jit.inner
 def _slope(p, tau1, w):
     """``dF/dw`` at ``w`` (exact)."""
     s = complex(0.0, w)
@@ -88,7 +88,7 @@ def _slope(p, tau1, w):
     return 2.0 * (big.conjugate() * dbig).real - 2.0 * (a2.conjugate() * 1j * d2).real
 
 
-@njit(cache=True)
+@jit.kernel
 def _refine(p, tau1, lo, hi, flo, fhi):
     """The zero of ``F`` in ``[lo, hi]`` (opposite signs at the ends, or one zero): Illinois steps, a bisection
     whenever the bracket failed to halve."""
@@ -124,7 +124,7 @@ def _refine(p, tau1, lo, hi, flo, fhi):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True)
+@jit.inner
 def _add(p, tau1, w, rows, n):
     """Append ``(w, theta, change)`` of the zero ``w`` of ``F``: ``e^{-i theta} = -P / p2``, ``theta`` in
     ``(0, 2 pi]`` for a destabilising crossing (``2 pi``: on the axis at ``tau2 = 0``, in that count)."""
@@ -141,7 +141,7 @@ def _add(p, tau1, w, rows, n):
     return push_row(rows, n, w, th, ch)
 
 
-@njit(cache=True)
+@jit.kernel
 def column_crossings(p, V, dV, w, active, tau1):
     """Crossing frequencies of the column ``tau1``: ``(omega, theta, change, m)`` as ``crossing.crossing_table``.
 
@@ -177,7 +177,7 @@ def column_crossings(p, V, dV, w, active, tau1):
     return rows[:m, 0].copy(), rows[:m, 1].copy(), rows[:m, 2].astype(np.int64), m
 
 
-@njit(cache=True)
+@jit.kernel
 def column_block(p, w, active, taus1, taus2, counts, ivs, iv_start, evs, ev_start):
     """Columns ``taus1`` over the ascending ``taus2``: counts, stable intervals and decisive crossings.
 
