@@ -35,6 +35,7 @@ def test_every_job_once_in_order_and_both_processes_work(tmp_path):
     jobs = [(_once, (str(tmp_path / f"job{i}"), 0.2)) for i in range(12)] + [(math.factorial, (20,))]
     arrived = []
     with SharedJobs(jobs, 1) as work:
+        assert work.helpers == 1
         _until(lambda: work.helper_taken() >= 1, "the helper took no job")
         values = work.results(lambda k, n: arrived.append((k, n)))
     assert arrived == [(k, 13) for k in range(1, 14)]
@@ -48,7 +49,7 @@ def test_without_a_helper_every_job_runs_here(tmp_path):
     jobs = [(_once, (str(tmp_path / f"job{i}"), 0.0)) for i in range(3)]
     arrived = []
     with SharedJobs(jobs, 0) as work:
-        assert work.helper_taken() == 0
+        assert work.helpers == 0 and work.helper_taken() == 0
         assert work.results(lambda k, n: arrived.append((k, n))) == [os.getpid()] * 3
     assert arrived == [(1, 3), (2, 3), (3, 3)]
     with pytest.raises(InputError):

@@ -90,7 +90,7 @@ class SharedJobs:
 
     @property
     def helpers(self) -> int:
-        """1 while a helper process takes jobs, 0 if every job runs in this process (also when none could start)."""
+        """1 if a helper process was started, 0 if every job runs in this process (also when none could start)."""
         return self._helpers
 
     def helper_taken(self) -> int:
