@@ -496,6 +496,19 @@ def test_cli_bad_input_is_one_line_exit_2(args, message, capsys):
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+@pytest.mark.parametrize("vary", ["mass=+-10%", "me=+-150%", "ke=1:2:3"])
+def test_cli_bad_input_starts_no_cluster(vary, capsys, monkeypatch):
+    """Without ``--gain`` (the nominal optimum is to be found) bad options are refused before a cluster starts."""
+    import halfcar_sym.sweep.cluster as cluster
+
+    def no_cluster(*args, **kwargs):
+        raise AssertionError("a cluster was started for bad input")
+
+    monkeypatch.setattr(cluster, "connect", no_cluster)
+    code, _, err = main_in_process("sweep", "--samples", "4", "--vary", vary, capsys=capsys)
+    assert code == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+
+
 def test_cli_bad_vary_in_a_subprocess():
     res = run_cli("sweep", "--samples", "4", "--vary", "me=+-150%", "--gain", "1", "--delay", "0")
     assert res.returncode == 2 and res.stdout == ""

@@ -51,14 +51,11 @@ def needs_optimum(args: argparse.Namespace) -> bool:
     return args.analysis in POINT_ANALYSES and not controls.given(args)
 
 
-def build_config(args: argparse.Namespace, before_optimum: Callable[[str], None] | None = None):
-    """The ``SweepConfig`` the options ask for (the nominal optimum is computed if no ``--gain``).
-
-    ``before_optimum(model_reference)`` is called when every option has been checked and the optimum is
-    about to be searched for (the workers start their warm-up then)."""
+def check_options(args: argparse.Namespace) -> tuple:
+    """Every check of the options that needs no computation (sizes, ``--vary`` specs, combinations):
+    ``(model, parameters, specs, objective)``.  ``run`` calls it before any cluster is started."""
     from halfcar_sym.core import limits
     from halfcar_sym.response.objective import ObjectiveSpec
-    from halfcar_sym.sweep.run import SweepConfig, nominal_optimum
     from halfcar_sym.sweep.sampling import DESIGNS, parse_vary
 
     limits.sweep(args.samples, len(args.vary), "--samples")
@@ -75,6 +72,17 @@ def build_config(args: argparse.Namespace, before_optimum: Callable[[str], None]
                        "does not compute: drop it")
     if args.design not in DESIGNS:  # argparse choices already check; kept for API callers
         raise CliError(f"unknown design {args.design!r}")
+    return model, p, specs, objective
+
+
+def build_config(args: argparse.Namespace, before_optimum: Callable[[str], None] | None = None):
+    """The ``SweepConfig`` the options ask for (the nominal optimum is computed if no ``--gain``).
+
+    ``before_optimum(model_reference)`` is called when every option has been checked and the optimum is
+    about to be searched for (the workers start their warm-up then)."""
+    from halfcar_sym.sweep.run import SweepConfig, nominal_optimum
+
+    model, p, specs, objective = check_options(args)
     if args.analysis == "optimise":
         gain, delay = 0.0, 0.0
     elif controls.given(args):
@@ -144,7 +152,11 @@ def run(args: argparse.Namespace) -> int:
     from halfcar_sym.sweep.config import sweep_compiled
     from halfcar_sym.sweep.run import check_folder, module_text, run_sweep
 
-    config = None if needs_optimum(args) else build_config(args)
+    if needs_optimum(args):
+        check_options(args)  # bad options fail at once; the optimum is searched once the workers are starting
+        config = None
+    else:
+        config = build_config(args)
     if config is not None and args.out is not None:
         check_folder(args.out, config)
     bar = None
