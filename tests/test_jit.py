@@ -9,6 +9,7 @@ kernel's name outside a kernel's body, whether a call, an alias, or a kernel han
 from __future__ import annotations
 
 import ast
+import functools
 import importlib
 import pkgutil
 from pathlib import Path
@@ -45,24 +46,24 @@ def inner_names(trees: dict[str, ast.Module]) -> set[str]:
 
 def python_references(tree: ast.Module, names: set[str]) -> list[tuple[int, str]]:
     """``(line, name)`` of each use of one of ``names`` outside the body of a ``@jit`` kernel."""
-    inside: set[int] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.FunctionDef) and _kind(node) is not None:
-            inside.update(id(c) for c in ast.walk(node) if c is not node)
     found = []
-    for node in ast.walk(tree):
-        if id(node) in inside:
-            continue
+    todo: list[ast.AST] = [tree]
+    while todo:
+        node = todo.pop()
         if isinstance(node, ast.Name) and node.id in names and isinstance(node.ctx, ast.Load):
             found.append((node.lineno, node.id))
         elif isinstance(node, ast.Attribute) and node.attr in names:
             found.append((node.lineno, node.attr))
         elif isinstance(node, ast.alias) and node.name in names:
             found.append((node.lineno, node.name))
-    return found
+        if not (isinstance(node, ast.FunctionDef) and _kind(node) is not None):  # a kernel's body may call them
+            todo.extend(ast.iter_child_nodes(node))
+    return sorted(found)
 
 
+@functools.cache
 def _project_trees() -> dict[str, ast.Module]:
+    """Every Python file of ``SCANNED``, parsed once for the tests of this file (they do not change them)."""
     trees = {}
     for folder in SCANNED:
         for path in sorted((PROJECT / folder).rglob("*.py")):
