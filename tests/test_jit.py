@@ -44,6 +44,12 @@ def inner_names(trees: dict[str, ast.Module]) -> set[str]:
     return kind_names(trees, "inner")
 
 
+def qualified_kind_names(trees: dict[str, ast.Module], kind: str) -> set[str]:
+    """``module.function`` of each ``@jit.<kind>`` function (two modules may each have a ``column_crossings``)."""
+    return {f"{path[:-3].replace('/', '.')}.{name}" for path, tree in trees.items()
+            for name in kind_names({path: tree}, kind)}
+
+
 def python_references(tree: ast.Module, names: set[str]) -> list[tuple[int, str]]:
     """``(line, name)`` of each use of one of ``names`` outside the body of a ``@jit`` kernel."""
     found = []
@@ -119,16 +125,16 @@ def test_each_kind_has_its_options() -> None:
     """Every hand-written kernel has no C wrapper; exactly the ``inner`` ones have no Python wrapper either, and
     exactly the ``inlined`` ones are inlined."""
     trees = _project_trees()
-    names, inlined = inner_names(trees), kind_names(trees, "inlined")
+    names, inlined = qualified_kind_names(trees, "inner"), qualified_kind_names(trees, "inlined")
     found = _dispatchers()
     hand_written = {k: d for k, d in found.items() if not k.startswith("halfcar_sym.runtime.")}
     assert len(hand_written) > 100
     for key, d in hand_written.items():
         assert d.targetoptions.get("no_cfunc_wrapper") is True, key
         assert not isinstance(d._cache, NullCache), key  # cache=True
-        assert bool(d.targetoptions.get("no_cpython_wrapper")) == (d.py_func.__name__ in names), key
-        assert (d.targetoptions.get("inline") == "always") == (d.py_func.__name__ in inlined), key
-    assert len(inlined) >= 5 and not names & inlined
+        assert bool(d.targetoptions.get("no_cpython_wrapper")) == (key in names), key
+        assert (d.targetoptions.get("inline") == "always") == (key in inlined), key
+    assert len(inlined) >= 5 and not names & inlined and inlined <= set(found)
 
 
 @pytest.mark.parametrize("compiled", [True, False])

@@ -12,8 +12,12 @@ and a cold start compiles some ninety kernels (``docs/performance.md``).
   wrapper.  numba would call the missing wrapper and crash the interpreter, so no Python
   code may call one.  ``tests/test_jit.py`` checks that no Python code outside a kernel
   refers to one.  Interpreted runs (``core.interpret``) call its Python source instead.
-- ``inlined``: numba copies it into each kernel that calls it (``inline="always"``): a few
-  lines on a hot path with one caller.
+- ``inlined``: numba copies it into each kernel that calls it (``inline="always"``).  Used for
+  a few lines on a hot path with one caller, and for the middle of a deep kernel tree: numba
+  links every callee into its caller and optimises and emits the callee's whole subtree again
+  in each library up the tree, so a middle kernel inlined into its one or two callers removes
+  a level (the verified abscissa's and the margin's trees, ``docs/performance.md``).  Not for
+  leaves with many callers: each call site types the copy again.
 
 All are cached on disk (``cache=True``).  Generated model modules keep plain
 ``@njit(cache=True)`` (``halfcar_sym.codegen``).

@@ -192,7 +192,7 @@ def _agrees(w, line, exact):
     return surely <= exact <= possibly
 
 
-@jit.kernel
+@jit.inlined
 def count_right_of(P, Q, g, tau, line):
     """Exact number of roots of ``P + g e^{-s tau} Q`` with ``Re s >= line`` (D-subdivision).
 
@@ -216,7 +216,7 @@ def _add(found, k, s):
     return k + 1
 
 
-@jit.inner
+@jit.inlined
 def _from_limit(P, Q, g, tau, found, k):
     """Roots at ``tau`` reached from the roots of ``P + g Q``: by Newton from the first-order prediction,
     else along the branch."""
@@ -241,7 +241,7 @@ def _from_limit(P, Q, g, tau, found, k):
     return k
 
 
-@jit.inner
+@jit.inlined
 def _real_pair(P, Q, g, tau, x, found, k):
     """The two real roots that a pair meeting on the real axis near ``x`` split into: Newton from ``x``,
     then Newton deflated by the first from ``x`` again."""
@@ -253,7 +253,7 @@ def _real_pair(P, Q, g, tau, x, found, k):
     return _add(found, k, s) if ok else k
 
 
-@jit.inner
+@jit.inlined
 def _from_crossings(P, Q, g, tau, found, k):
     """Roots at ``tau`` reached from the axis: each crossing ``i w`` at its delays ``(theta + 2 pi j) / w``
     up to the first one past ``tau`` (roots that came in from the left as the delay grew), followed to ``tau``.
@@ -275,7 +275,7 @@ def _from_crossings(P, Q, g, tau, found, k):
     return k
 
 
-@jit.inner
+@jit.inlined
 def _checked(P, Q, g, tau, exact, found, k):
     """``(ok, abscissa, frequency)`` from the roots ``found[:k]``, if the exact counts vouch for them."""
     if k == 0:
@@ -300,7 +300,7 @@ def _checked(P, Q, g, tau, exact, found, k):
     return True, top, abs(w[best, 1])
 
 
-@jit.kernel
+@jit.inlined
 def verified_abscissa(P, Q, g, tau, exact):
     """``(ok, abscissa, frequency)`` of one sample whose exact count with ``Re s >= 0`` is ``exact``.
 

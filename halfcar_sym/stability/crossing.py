@@ -57,7 +57,7 @@ def crossing_polynomials(P, Q):
     return pp, qq
 
 
-@jit.kernel
+@jit.inlined
 def column_crossings(P, Q, pp, qq, g, omega, theta, change):
     """Crossing frequencies of gain ``g``: fills ``omega``, ``theta`` (in ``(0, 2 pi]``) and ``change`` (+-2 or 0).
 
@@ -97,7 +97,7 @@ def column_crossings(P, Q, pp, qq, g, omega, theta, change):
     return count
 
 
-@jit.kernel
+@jit.inlined
 def crossing_table(P, Q, pp, qq, g):
     """``(omega, theta, change, m)``: ``column_crossings`` of gain ``g`` into fresh arrays, ``m`` rows used."""
     n = pp.shape[0]

@@ -171,7 +171,7 @@ def _top2(alpha, tau_max):
     return math.exp(x) if x <= EXP_TOP else math.inf
 
 
-@jit.kernel
+@jit.inlined
 def head_intervals(Ps, Qs, g, alpha, tau_max, w_top):
     """Admissible ``w`` (``1 <= |R| <= e^{alpha tau_max}``) inside ``[0, w_top]``: rows ``(wa, wb)``."""
     pp, qq = crossing_polynomials(Ps, Qs)
@@ -246,7 +246,7 @@ def _real_root_event(Ps, Qs, g, alpha, tau_max):
     return 0.0, 0
 
 
-@jit.inner
+@jit.inlined
 def _level_events(Ps, Qs, g, alpha, tau_max, w, w_new, r, arg, h_side, h_new, buf_t, buf_w, buf_c, n):
     """Push the crossings where ``H`` passes a level ``2 pi k`` between ``w`` (``H = h_side``) and ``w_new``."""
     k_a = math.floor(h_side / TWO_PI)
@@ -262,7 +262,7 @@ def _level_events(Ps, Qs, g, alpha, tau_max, w, w_new, r, arg, h_side, h_new, bu
     return buf_t, buf_w, buf_c, n
 
 
-@jit.inner
+@jit.inlined
 def _trace(Ps, Qs, g, alpha, tau_max, wa, wb, steps, max_steps, buf_t, buf_w, buf_c, n):
     """Follow ``H`` over ``[wa, wb]`` and push its level crossings; returns the buffers, their count and the
     steps taken so far (-1 once they exceed ``max_steps``)."""
@@ -297,7 +297,7 @@ def _trace(Ps, Qs, g, alpha, tau_max, wa, wb, steps, max_steps, buf_t, buf_w, bu
     return buf_t, buf_w, buf_c, n, steps
 
 
-@jit.kernel
+@jit.inlined
 def head_events(Ps, Qs, g, alpha, tau_max, iv, max_steps):
     """Crossing events ``(tau, w, change)`` with ``w`` in the intervals ``iv`` (``head_intervals``), by delay.
 
@@ -436,7 +436,7 @@ def shifted(P, Q, alpha):
     return shift(P, -alpha), shift(Q, -alpha)
 
 
-@jit.kernel
+@jit.inlined
 def count_at_zero(Ps, Qs, g):
     """Roots with ``Re s >= -alpha`` at ``tau = 0`` (Routh array of the shifted ``P + g Q``)."""
     return routh_count(linear_combination(Ps, Qs, g))
@@ -461,7 +461,7 @@ def count_from_events(n0, taus, changes, tau):
     return n0 + head_count(taus, changes, tau)
 
 
-@jit.kernel
+@jit.inlined
 def margin_intervals(Ps, Qs, g, alpha, n0, taus, changes, tail, lo, hi):
     """Delay intervals in ``[lo, hi]`` where no root has ``Re s >= -alpha``: rows ``(a, b)``, exact ends.
 
