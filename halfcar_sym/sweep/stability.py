@@ -14,8 +14,9 @@ columns (a ``files.Table``), never as one Python object per sample.
 
 The ``abscissa`` analysis is the first part alone: the exact count at ``(g, tau)``
 (``crossing.count_at``) and the abscissa it verifies (``abscissa_rows``), without
-the crossing events, the gain bound and the intervals: 43 kernels to compile
-instead of 52 (about 4 s of CPU less from an empty numba cache).
+the crossing events, the gain bound and the intervals, so fewer kernels to
+compile (about 4 s of CPU less from an empty numba cache when this was measured
+against the full pass).
 """
 
 from __future__ import annotations
