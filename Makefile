@@ -21,7 +21,8 @@ generate: install
 test: install
 	$(PY) -m pytest -q -n 2 --dist loadfile -m "not slow"
 
-test-all: install
+# the slow tests include comparisons with the peers the benchmarks install (qpmr, tdcpy)
+test-all: $(BENCH_STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadfile
 
 $(BENCH_STAMP): pyproject.toml $(STAMP)
