@@ -13,6 +13,7 @@ under 20 s in all from an empty cache.  Medians of ``REPEAT`` cold/warm pairs.
 from __future__ import annotations
 
 import os
+import re
 import resource
 import statistics
 import subprocess
@@ -50,9 +51,10 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def run_once(args: list[str], cache: str, models: str) -> tuple[float, float, int]:
-    """Wall and CPU time (s) of one ``halfcar ARGS`` in a fresh working directory, and the cache entries it saved
-    (``cache``: numba's cache folder; ``models``: the model-file cache, ``HALFCAR_CACHE``)."""
+def run_once(args: list[str], cache: str, models: str) -> tuple[float, float, int, int]:
+    """Wall and CPU time (s) of one ``halfcar ARGS`` in a fresh working directory, the cache entries it saved,
+    and how many of those were saved more than once (a kernel two processes compiled; ``cache``: numba's cache
+    folder; ``models``: the model-file cache, ``HALFCAR_CACHE``)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, HALFCAR_CACHE=models, NUMBA_DEBUG_CACHE="1", MPLBACKEND="Agg")
     with tempfile.TemporaryDirectory(prefix="halfcar-startup-") as cwd:
         cpu0, t0 = _children_cpu(), time.perf_counter()
@@ -62,17 +64,18 @@ def run_once(args: list[str], cache: str, models: str) -> tuple[float, float, in
     if res.returncode != 0:
         tail = (res.stderr.strip().splitlines() or ["(no message)"])[-1]
         raise RuntimeError(f"halfcar {' '.join(args)} exited {res.returncode}: {tail}")
-    return wall, cpu, (res.stdout + res.stderr).count("data saved")
+    saved = re.findall(r"data saved to (.+)$", res.stdout + res.stderr, re.MULTILINE)
+    return wall, cpu, len(set(saved)), len(saved) - len(set(saved))
 
 
 def cold_warm(args: list[str]) -> dict[str, float]:
     """Wall and CPU s, cold and warm, and the cache entries each saved, of one pair on a new empty cache."""
     with tempfile.TemporaryDirectory(prefix="halfcar-numba-") as cache, \
             tempfile.TemporaryDirectory(prefix="halfcar-models-") as models:
-        cold, cold_cpu, saved_cold = run_once(args, cache, models)
-        warm, warm_cpu, saved_warm = run_once(args, cache, models)
+        cold, cold_cpu, saved_cold, twice = run_once(args, cache, models)
+        warm, warm_cpu, saved_warm, _ = run_once(args, cache, models)
     return {"cold": cold, "warm": warm, "diff": cold - warm, "cold_cpu": cold_cpu, "warm_cpu": warm_cpu,
-            "diff_cpu": cold_cpu - warm_cpu, "saved_cold": saved_cold, "saved_warm": saved_warm}
+            "diff_cpu": cold_cpu - warm_cpu, "saved_cold": saved_cold, "saved_warm": saved_warm, "twice": twice}
 
 
 #: The machine's speed at compiling, to compare runs by: 20 one-loop kernels, each compiled from empty.
@@ -125,6 +128,8 @@ def main() -> None:
         target = TARGET.get(label, DEFAULT_TARGET)
         recompiled = max(p["saved_warm"] for p in rows[label])
         note = f"{rows[label][0]['saved_cold']:.0f} kernels"
+        twice = max(p["twice"] for p in rows[label])
+        note += "" if twice == 0 else f" ({twice:.0f} compiled by two processes)"
         note += "" if recompiled == 0 else f"; RECOMPILED {recompiled:.0f} when warm"
         verdict = "OK" if med(label, "diff") < target else "MISSED"
         print(f"  {label:30s} {cells[0]:>16s} {cells[1]:>16s} {cells[2]:>16s} {'< ' + format(target, 'g') + ' s':>8s}"

@@ -18,6 +18,8 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from halfcar_sym.core.errors import InputError
 from halfcar_sym.core.io import output_folder, write_text
 from halfcar_sym.core.loader import load_model
@@ -27,7 +29,7 @@ from halfcar_sym.report.context import Context
 from halfcar_sym.report.design_sections import design_section
 from halfcar_sym.report.markdown import table
 from halfcar_sym.report.response_sections import optimum_section, response_section
-from halfcar_sym.report.robust_design_section import prepare_helper, robust_design_section, section_jobs
+from halfcar_sym.report.robust_design_section import compile_sweeps, robust_design_section, section_jobs
 from halfcar_sym.report.shared_work import SharedJobs
 from halfcar_sym.report.stability_sections import characteristic_section, chart_section, routh_section
 from halfcar_sym.report.time_sections import time_section
@@ -79,15 +81,21 @@ def _summary(claims: list[Claim]) -> str:
     return "## Summary\n\n" + table(["model", "claim", "paper", "ours", "verdict"], rows)
 
 
-def compile_integrator() -> None:
-    """Compile the time integrator (a short run of the paper's point), which only this process needs.
+def prepare_helper() -> None:
+    """What the helper process compiles before it takes jobs: the time integrator (a short run of the paper's
+    point) and the frequency response, which this process needs later, then the verifying sweeps' kernels
+    (``robust_design_section.compile_sweeps``).
 
-    With a helper this runs first: on an empty numba cache the helper meanwhile compiles the root-isolation
-    and crossing kernels that both processes need, and this process's searches then load them from the
-    cache instead of compiling them a second time.  On a warm cache it only loads the integrator.
+    On an empty numba cache this process meanwhile compiles the margin trace of its optimum section and the
+    root-isolation and crossing kernels under it, which the sweeps then load from the cache.  The trace is
+    in the cache when the helper's searches start, the response and the integrator when this process needs
+    them: neither process compiles a kernel the other compiles (``bench_startup`` counts any that both do).
+    On a warm cache the helper only loads them.
     """
     model = load_model("halfcar")
     simulate(model, model.defaults, paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY, 0.05, paper.FORCE, paper.OMEGA)
+    model.kernels.frf(np.array([paper.OMEGA]), paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY, model.defaults)
+    compile_sweeps()
 
 
 def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], None], workers: int = 1) -> list[Claim]:
@@ -99,8 +107,6 @@ def build_report(folder: Path, models: tuple[str, ...], say: Callable[[str], Non
     design = "halfcar" in models
     jobs = section_jobs() if design else ()
     with SharedJobs(jobs, workers - 1 if jobs else 0, prepare_helper) as robust:
-        if robust.helpers:
-            compile_integrator()
         claims: list[Claim] = []
         bodies = []
         total = len(models) * len(SECTIONS)

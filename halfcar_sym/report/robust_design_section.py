@@ -181,10 +181,9 @@ def section_jobs() -> tuple[tuple, ...]:
             *((robust_design_job, (w, FIGURE_SAMPLES, FIGURE_VERIFY, FIGURE_ROUNDS)) for w in FIGURE_WIDTHS))
 
 
-def prepare_helper() -> None:
-    """What a helper process compiles before its jobs: the verifying sweeps' kernels (``sweep.chunk.warm_up``),
-    which the report's first process needs none of, so that the searches' kernels, which that process
-    compiles meanwhile, are in numba's cache when the helper's searches start."""
+def compile_sweeps() -> None:
+    """Compile (or load) the verifying sweeps' kernels (``sweep.chunk.warm_up``): what a report's helper
+    process prepares before its jobs (``report.reproduce.prepare_helper``)."""
     from halfcar_sym.sweep.chunk import warm_up
     from halfcar_sym.sweep.config import DEFAULT_DELAY_MAX, sweep_compiled
 
