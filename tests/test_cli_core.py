@@ -128,6 +128,27 @@ def test_numeric_commands_do_not_import_sympy(tmp_path):
     assert lines == [" ".join(argv) + " CLEAN" for argv in NUMERIC_COMMANDS], res.stderr
 
 
+def test_a_command_imports_only_its_own_module():
+    """``halfcar models`` registers only ``models``: matplotlib, SciPy's optimisers and statistics, dask and SymPy
+    (what other commands use) stay unimported;
+    the top-level help still lists every command, and a misspelt one is refused with the list."""
+    code = (
+        "import sys, contextlib, io\n"
+        "from halfcar_sym.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()): rc = main(['models', '--json'])\n"
+        "heavy = sorted(set(sys.modules) & {'matplotlib', 'scipy.optimize', 'scipy.stats', 'dask', 'sympy'})\n"
+        "print(rc, heavy)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.stdout.split() == ["0", "[]"], res.stderr
+    from halfcar_sym.cli import COMMANDS
+
+    helped = run_inline("--help")
+    assert helped.returncode == 0 and all(name in helped.stdout for name in COMMANDS)
+    typo = run_inline("modles")
+    assert typo.returncode == 2 and "invalid choice: 'modles'" in typo.stderr and "reproduce" in typo.stderr
+
+
 def test_pip_install_non_editable_gives_working_command(tmp_path):
     """``pip install .`` (not editable) ships the generated kernels and a working entry point."""
     target = tmp_path / "site"

@@ -34,8 +34,18 @@ COMMANDS = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every subcommand registered."""
+def named_command(argv: list[str]) -> str | None:
+    """The subcommand ``argv`` names (its first word that is not an option), or None if that is no command."""
+    word = next((a for a in argv if not a.startswith("-")), None)
+    return word if word in COMMANDS else None
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The top-level parser with every subcommand registered, or only the subcommand ``only``.
+
+    A command's module imports what the command computes with (numba, SciPy, matplotlib): registering one
+    command, as ``main`` does when ``argv`` names one, starts it without importing every other command's.
+    """
     parser = OneLineParser(
         prog="halfcar",
         description="Half-car suspension with delayed feedback: stability, response, optimisation, simulation.",
@@ -43,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"halfcar-sym {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         importlib.import_module(f"halfcar_sym.cli.{name.replace('-', '_')}").register(sub)
     for command in sub.choices.values():
         command.set_defaults(option_strings=command.option_strings())
@@ -52,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``halfcar``; return the exit code."""
-    parser = build_parser()
+    parser = build_parser(named_command(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)
