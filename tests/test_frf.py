@@ -300,3 +300,19 @@ def test_frf_cli_bad_input_one_line_exit_2_nothing_written(tmp_path, args):
     assert res.returncode == 2
     assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_transfer_keeps_coefficients_per_car_not_per_array(halfcar):
+    """``transfer_on_axis`` keeps each car's coefficients: a car changed in place, or another model's car,
+    gets its own; every value is the generated ``frf``'s to the last bit."""
+    p = halfcar.defaults.copy()
+    w = np.ascontiguousarray(OMEGAS)
+    for ke in (p[halfcar.param_names.index("ke")], 1.3e5, 2.4e5):
+        p[halfcar.param_names.index("ke")] = ke  # the same array, another car
+        np.testing.assert_array_equal(transfer_on_axis(halfcar, p, -1.2e5, 0.03, w),
+                                      halfcar.kernels.frf(w, -1.2e5, 0.03, p))
+    other = load_model("halfcar-paper")
+    np.testing.assert_array_equal(transfer_on_axis(other, other.defaults, -1.2e5, 0.03, w),
+                                  other.kernels.frf(w, -1.2e5, 0.03, other.defaults))
+    assert not np.array_equal(transfer_on_axis(halfcar, halfcar.defaults, -1.2e5, 0.03, w),
+                              transfer_on_axis(halfcar, p, -1.2e5, 0.03, w))

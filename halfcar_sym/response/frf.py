@@ -10,8 +10,10 @@ it is a formal value of the transfer function on the imaginary axis.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
@@ -42,14 +44,28 @@ def frequency_grid(band_hz: tuple[float, float] = DEFAULT_BAND_HZ, points: int =
     return np.linspace(lo, hi, int(points))
 
 
+@functools.lru_cache(maxsize=64)
+def _coefficients(kernels: ModuleType, p: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(P, Q, NP, NQ)`` of a generated module at the float64 parameter bytes ``p``, memoised: a search asks
+    for the response thousands of times at one car, and the coefficients cost 17 us against 2-3 us for the
+    response itself at a few frequencies.  Callers must not write into them."""
+    arr = np.frombuffer(p).copy()  # writable, as the kernels were compiled for
+    P, Q = kernels.char_coeffs(arr)
+    NP, NQ = kernels.transfer_coeffs(arr)
+    return P, Q, NP, NQ
+
+
 def transfer_on_axis(model: Model, p: np.ndarray, g: float, tau: float, omega: np.ndarray) -> np.ndarray:
-    """Complex ``H[n_out, n_w]`` at ``s = i omega`` (omega in rad/s) from the vectorised kernel.
+    """Complex ``H[n_out, n_w]`` at ``s = i omega`` (omega in rad/s) from the vectorised kernel (the generated
+    ``frf``, its coefficients kept per car).
 
     At a point where the characteristic function vanishes on the axis (e.g.
     ``s = 0`` with ``g = -P(0)/Q(0)``) the value is ``nan`` there (the kernel never raises).
     """
     w = np.ascontiguousarray(omega, dtype=np.float64)
-    return model.kernels.frf(w, float(g), float(tau), p)
+    k = model.kernels
+    P, Q, NP, NQ = _coefficients(k, np.ascontiguousarray(p, dtype=np.float64).tobytes())
+    return k.frf_from_coeffs(w, float(g), float(tau), P, Q, NP, NQ)
 
 
 def amplitude_db(amplitude: np.ndarray) -> np.ndarray:
