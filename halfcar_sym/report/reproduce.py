@@ -33,6 +33,7 @@ from halfcar_sym.report.robust_design_section import compile_sweeps, robust_desi
 from halfcar_sym.report.shared_work import SharedJobs
 from halfcar_sym.report.stability_sections import characteristic_section, chart_section, routh_section
 from halfcar_sym.report.time_sections import time_section
+from halfcar_sym.stability.polynomials import routh_count
 from halfcar_sym.timedomain.simulate import simulate
 
 #: Processes a report may use: with 2 the robust design's jobs start beside the other sections.
@@ -83,18 +84,19 @@ def _summary(claims: list[Claim]) -> str:
 
 def prepare_helper() -> None:
     """What the helper process compiles before it takes jobs: the time integrator (a short run of the paper's
-    point) and the frequency response, which this process needs later, then the verifying sweeps' kernels
-    (``robust_design_section.compile_sweeps``).
+    point) and the frequency response, which this process needs later, the Routh count, which both
+    processes' kernel trees call, then the verifying sweeps' kernels (``robust_design_section.compile_sweeps``).
 
     On an empty numba cache this process meanwhile compiles the margin trace of its optimum section and the
     root-isolation and crossing kernels under it, which the sweeps then load from the cache.  The trace is
     in the cache when the helper's searches start, the response and the integrator when this process needs
-    them: neither process compiles a kernel the other compiles (``bench_startup`` counts any that both do).
-    On a warm cache the helper only loads them.
+    them, so neither process compiles what the other does (``bench_startup`` counts any kernel that both
+    compile).  On a warm cache the helper only loads them.
     """
     model = load_model("halfcar")
     simulate(model, model.defaults, paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY, 0.05, paper.FORCE, paper.OMEGA)
     model.kernels.frf(np.array([paper.OMEGA]), paper.OPTIMUM_GAIN, paper.OPTIMUM_DELAY, model.defaults)
+    routh_count(model.kernels.char_coeffs(model.defaults)[0])
     compile_sweeps()
 
 
