@@ -143,8 +143,9 @@ def test_a_command_imports_only_its_own_module():
     assert res.stdout.split() == ["0", "[]"], res.stderr
     from halfcar_sym.cli import COMMANDS
 
-    helped = run_inline("--help")
-    assert helped.returncode == 0 and all(name in helped.stdout for name in COMMANDS)
+    for argv in (["--help"], ["-h", "models"]):
+        helped = run_inline(*argv)
+        assert helped.returncode == 0 and all(name in helped.stdout for name in COMMANDS), argv
     typo = run_inline("modles")
     assert typo.returncode == 2 and "invalid choice: 'modles'" in typo.stderr and "reproduce" in typo.stderr
 

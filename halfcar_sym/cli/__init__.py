@@ -35,9 +35,9 @@ COMMANDS = (
 
 
 def named_command(argv: list[str]) -> str | None:
-    """The subcommand ``argv`` names (its first word that is not an option), or None if that is no command."""
-    word = next((a for a in argv if not a.startswith("-")), None)
-    return word if word in COMMANDS else None
+    """The subcommand ``argv`` starts with, or None (no command, a misspelt one, or a top-level option such as
+    ``--help`` first, which the top-level parser answers with every command)."""
+    return argv[0] if argv and argv[0] in COMMANDS else None
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
