@@ -130,8 +130,8 @@ def test_numeric_commands_do_not_import_sympy(tmp_path):
 
 def test_a_command_imports_only_its_own_module():
     """``halfcar models`` registers only ``models``: matplotlib, SciPy's optimisers and statistics, dask and SymPy
-    (what other commands use) stay unimported;
-    the top-level help still lists every command, and a misspelt one is refused with the list."""
+    (what other commands use) stay unimported.  The top-level help still lists every command, also before a
+    command's name, and a misspelt command is refused with the list."""
     code = (
         "import sys, contextlib, io\n"
         "from halfcar_sym.cli import main\n"
